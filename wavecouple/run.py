@@ -71,7 +71,10 @@ def coupling_settings(scene: Scene) -> CouplingSettings:
     return CouplingSettings(mode=c.mode, window=window, duration=scene.scene.duration,
                             g=scene.scene.g, tolerance=c.tolerance,
                             max_iterations=c.max_iterations, relaxation=c.relaxation,
-                            pipeline=c.pipeline, snapshot_every=scene.output.every,
+                            pipeline=c.pipeline, feedback=c.feedback,
+                            feedback_time=c.feedback_time,
+                            feedback_detrend=c.feedback_detrend,
+                            snapshot_every=scene.output.every,
                             checkpoint_every=c.checkpoint_every, wave_gauges=tuple(wave),
                             sph_gauges=tuple(sph))
 

@@ -147,6 +147,16 @@ class Coupling(_T):
     max_iterations: int = Field(5, ge=1, description="implicit: iterations per window")
     relaxation: float = Field(0.5, gt=0, le=1, description="implicit: initial Aitken omega")
     pipeline: bool = Field(True, description="one-way: advance the wave model one window ahead")
+    feedback: Literal["characteristic", "state"] = Field(
+        "characteristic", description="two-way/implicit: what the wave model's coupled end "
+        "takes from SPH: the incoming characteristic of its state (absorbing-generating end) "
+        "or the state itself as Dirichlet eta and u_alpha (components/coupler/feedback.py)")
+    feedback_time: Literal["linear", "hold"] = Field(
+        "linear", description="two-way/implicit: SPH's samples over a window: the line "
+        "through the last two (extrapolated in two-way) or the last one held")
+    feedback_detrend: float = Field(
+        0.0, ge=0, description="two-way/implicit: time constant (s) of the low-pass mean of "
+        "SPH's returned state removed before feedback (SPH's mean-level drift); 0: keep it")
     checkpoint_every: int = Field(0, ge=0, description="windows between checkpoints (0: never)")
     wave_target: str = "components.boussinesq.service:BoussinesqService"
     sph_target: str = "components.sph.service:SPHService"

@@ -116,6 +116,12 @@ RULES: tuple[Rule, ...] = (
          lambda s: any(not a.startswith(("tcp://", "ipc://", "inproc://", "@"))
                        for a in s.coupling.connect.values()),
          "coupling.connect addresses are tcp://HOST:PORT, ipc:///PATH or @NAME (broker)"),
+    Rule(("coupling.feedback_detrend", "waves.period"),
+         lambda s: 0 < s.coupling.feedback_detrend and s.waves.period is not None
+         and s.coupling.feedback_detrend < s.waves.period,
+         "the mean removed from SPH's feedback is a low-pass of this time constant: shorter "
+         "than a wave period it removes the wave itself (use a few periods, or 0 to keep "
+         "the mean)"),
 )
 
 

@@ -186,7 +186,7 @@ class FullyNonlinear(Nwogu):
                 self.inv12dx2, self.grid.g, self.forcing.source_shape,
                 self.forcing.amplitude(t), self.forcing.damping, self.dissipation_rate, R[0],
                 R[1], w[0], w[1], w[2], w[3], w[4], w[5], w[6], v[0], v[1], v[2], v[3])
-        self.forcing.ends.override_rhs(X, R, self.grid)
+        self.forcing.ends.override_rhs(X, R, self.grid, t)
 
 
 __all__ = ["FullyNonlinear", "NwoguParams"]

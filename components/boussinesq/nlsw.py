@@ -141,4 +141,4 @@ class ShallowWater:
                  self.grid.g, self.forcing.source_shape, self.forcing.amplitude(t),
                  self.forcing.damping, R[0], R[1], e[0], e[1], e[2], e[3], f[0], f[1], f[2],
                  f[3])
-        self.forcing.ends.override_rhs(X, R, self.grid)
+        self.forcing.ends.override_rhs(X, R, self.grid, t)

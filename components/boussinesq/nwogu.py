@@ -177,4 +177,4 @@ class Nwogu:
                   self.grid.g, p.a1, p.a2, 1.0 if p.nonlinear else 0.0,
                   self.forcing.source_shape, self.forcing.amplitude(t), self.forcing.damping,
                   self.dissipation_rate, R[0], R[1], w[0], w[1], w[2], w[3], w[4], w[5])
-        self.forcing.ends.override_rhs(X, R, self.grid)
+        self.forcing.ends.override_rhs(X, R, self.grid, t)

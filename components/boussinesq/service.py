@@ -124,7 +124,7 @@ class BoussinesqService(WaveModelService):
     def impose_boundary(self, state: BoundaryState) -> None:
         sim = self._require("impose_boundary")
         sim.impose(str(_field(state, "side")), _field(state, "t"), _field(state, "eta"),
-                   _field(state, "u_alpha"))
+                   _field(state, "u_alpha"), str(_field(state, "kind")))
 
     def sample_profile(self, x: np.ndarray, z: np.ndarray) -> Profile:
         sim = self._require("sample_profile")

@@ -156,8 +156,8 @@ class Simulation:
                 "corrector_iterations_mean": float(np.mean(its)) if its else 0.0,
                 "wall_s": time.perf_counter() - t0}
 
-    def impose(self, side: str, t, eta, u) -> None:
-        self.forcing.ends.impose(side, t, eta, u)
+    def impose(self, side: str, t, eta, u, kind: str = "state") -> None:
+        self.forcing.ends.impose(side, t, eta, u, kind, self.t)
 
     def profile(self, xq: np.ndarray, zq: np.ndarray):
         return reconstruct(self.settings.grid, self.settings.bathymetry, self.eta, self.u,
@@ -224,7 +224,7 @@ class AnalyticSimulation:
         return {"t": self.t, "steps": n, "corrector_iterations_max": 0,
                 "corrector_iterations_mean": 0.0, "wall_s": time.perf_counter() - t0}
 
-    def impose(self, side, t, eta, u) -> None:
+    def impose(self, side, t, eta, u, kind: str = "state") -> None:
         raise ValueError("the analytic linear model cannot take an imposed state: its waves "
                          "are closed-form (coupled ends are transparent); use nwogu, fnl or nlsw "
                          "for two-way coupling")

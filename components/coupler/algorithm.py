@@ -11,11 +11,15 @@ Modes
 - ``one-way`` (the paper): wave -> SPH only. With ``pipeline`` the wave model advances
   window n+1 while SPH works on window n (the two services run concurrently).
 - ``two-way``: explicit staggered feedback: the wave model's coupled end is driven over
-  window n by SPH's interface state averaged over window n-1 (held: first order in dt).
+  window n by SPH's interface states of the windows before (held: first order in dt, or
+  extrapolated linearly from the last two).
 - ``implicit``: per window, fixed-point iterations on the interface state (eta, u_alpha)
   with Aitken relaxation; both models are restored to the window start between
   iterations; stops when the residual is below ``tolerance`` (relative to the depth and
   sqrt(g h)) or after ``max_iterations`` (then the window is accepted and counted).
+How the state is fed back (Dirichlet state or incoming characteristic, held or linear in
+time, with or without SPH's mean-level drift) is feedback.py's business, the same for
+two-way and implicit.
 - ``none``: one model alone, advanced window by window.
 The coupler touches the models only through their client stubs.
 """
@@ -34,6 +38,7 @@ import numpy as np
 from interfaces.particle_model import BoundaryData, ParticleModelClient
 from interfaces.wave_model import BoundaryState, WaveModelClient
 
+from .feedback import Feedback
 from .relaxation import Aitken
 
 MODES = ("one-way", "two-way", "implicit", "none")
@@ -49,6 +54,9 @@ class CouplingSettings:
     max_iterations: int = 5
     relaxation: float = 0.5
     pipeline: bool = True
+    feedback: str = "state"          # BoundaryState.kind: state | characteristic
+    feedback_time: str = "hold"      # hold | linear
+    feedback_detrend: float = 0.0    # s, low-pass time constant of the removed mean (0: off)
     snapshot_every: float = 0.1      # s between field/particle snapshots
     checkpoint_every: int = 0        # windows between checkpoints (0: never)
     wave_gauges: tuple[tuple[str, float], ...] = ()
@@ -114,7 +122,9 @@ class Coupler:
         self.domain = None
         self.grid = None
         self._prev_profile: Any = None
-        self._held: tuple[float, float] | None = None     # two-way: last SPH interface state
+        self._held: tuple[float, float] | None = None     # last SPH interface state (raw)
+        self.feedback = Feedback(settings.feedback, settings.feedback_time,
+                                 settings.feedback_detrend, settings.window)
         self._ahead: Future | None = None
         self.totals = {"bsq_wall_s": 0.0, "sph_wall_s": 0.0, "coupler_wall_s": 0.0,
                        "bsq_compute_s": 0.0, "sph_compute_s": 0.0,
@@ -190,13 +200,13 @@ class Coupler:
         return rep, time.perf_counter() - w0
 
     def _interface(self) -> tuple[float, float]:
+        return self._interface_t()[1:]
+
+    def _interface_t(self) -> tuple[float, float, float]:
+        """SPH's (t, eta, u_alpha) at the interface, averaged over its last window."""
         assert self.sph is not None
         st = self.sph.interface_state()
-        return float(st.eta), float(st.u_alpha)
-
-    def _state(self, t0: float, t1: float, eta: float, u: float) -> BoundaryState:
-        return BoundaryState(side="right", t=np.array([t0, t1]), eta=np.array([eta, eta]),
-                             u_alpha=np.array([u, u]))
+        return float(st.t), float(st.eta), float(st.u_alpha)
 
     def _scales(self) -> np.ndarray:
         h = float(self.grid.depth[-1]) if self.grid is not None else 1.0
@@ -218,13 +228,14 @@ class Coupler:
         elif mode == "one-way":
             self._one_way(w, t0, t1)
         elif mode == "two-way":
-            state = self._state(t0, t1, *self._held) if self._held is not None else None
-            wv = self._wave_window(n, state)
+            wv = self._wave_window(n, self.feedback.boundary(t0, t1))
             self._take_wave(w, wv)
             self._take_sph(w, *self._sph_window(t0, t1, self._prev_profile, wv["profile"]))
             self._prev_profile = wv["profile"]
-            self._held = self._interface()
-            w.interface = {"eta": self._held[0], "u_alpha": self._held[1]}
+            tc, eta, u = self._interface_t()
+            self._held = (eta, u)
+            fe, fu = self.feedback.accept(tc, eta, u)
+            w.interface = {"eta": eta, "u_alpha": u, "eta_fed": fe, "u_alpha_fed": fu}
         else:
             self._implicit(w, t0, t1)
         self.n, self.t = n, t1
@@ -270,13 +281,14 @@ class Coupler:
         x = np.array(self._held if self._held is not None else self._interface(), dtype=float)
         aitken = Aitken(self.s.relaxation)
         scales = self._scales()
+        tc = 0.5 * (t0 + t1)                 # SPH's window averages are centred here
         res = math.inf
         for k in range(1, self.s.max_iterations + 1):
             if k > 1:
                 self.wave.restore(wave_ck)
                 self.sph.restore(sph_ck)
                 w.wall["bsq"], w.wall["sph"] = w.wall.get("bsq", 0.0), w.wall.get("sph", 0.0)
-            wv = self._wave_window(w.n, self._state(t0, t1, *x))
+            wv = self._wave_window(w.n, self.feedback.boundary(t0, t1, (tc, *x)))
             self._take_wave(w, wv)
             self._take_sph(w, *self._sph_window(t0, t1, self._prev_profile, wv["profile"]))
             fx = np.array(self._interface())
@@ -290,7 +302,9 @@ class Coupler:
         w.residual, w.converged = res, res < self.s.tolerance
         self._prev_profile = wv["profile"]
         self._held = (float(x[0]), float(x[1]))
-        w.interface = {"eta": self._held[0], "u_alpha": self._held[1]}
+        fe, fu = self.feedback.accept(tc, *self._held)
+        w.interface = {"eta": self._held[0], "u_alpha": self._held[1], "eta_fed": fe,
+                       "u_alpha_fed": fu}
 
     def _account(self, w: Window) -> None:
         t = self.totals
@@ -327,7 +341,8 @@ class Coupler:
     def checkpoint(self) -> dict:
         self._drain()
         state: dict[str, Any] = {"n": self.n, "t": self.t,
-                                 "held": list(self._held) if self._held is not None else None}
+                                 "held": list(self._held) if self._held is not None else None,
+                                 "feedback": self.feedback.state()}
         if self._prev_profile is not None:
             p = self._prev_profile
             state["prev_profile"] = {"eta": p.eta, "depth": p.depth, "u": p.u, "w": p.w}
@@ -343,6 +358,7 @@ class Coupler:
         self._drain()
         self.n, self.t = int(state["n"]), float(state["t"])
         self._held = tuple(state["held"]) if state.get("held") is not None else None
+        self.feedback.restore(state.get("feedback") or {})
         if "prev_profile" in state:
             self._prev_profile = Profile(**state["prev_profile"])
         if self.wave is not None:

@@ -70,6 +70,7 @@ def _break(rule_index: int) -> dict:
         10: lambda d: d.update(output={"every": 0.01}),
         11: lambda d: d.update(gauges=[{"name": "a", "x": -2.0}, {"name": "a", "x": -1.0}]),
         12: lambda d: d["coupling"].update(connect={"sph": "host:5555"}),
+        13: lambda d: d["coupling"].update(feedback_detrend=0.5),
     }
     edit = edits[rule_index]
     if edit is None:
@@ -114,3 +115,25 @@ def test_load_reports_file_problems(tmp_path: Path) -> None:
     (tmp_path / "bad.toml").write_text("[scene\n")
     with pytest.raises(SceneError, match="not valid TOML"):
         load(tmp_path / "bad.toml")
+
+
+def test_feedback_keys_reach_the_coupler_and_bad_values_are_named() -> None:
+    from components.coupler.feedback import Feedback
+    from wavecouple.run import coupling_settings
+
+    scene = parse(COUPLED)
+    c = coupling_settings(scene)
+    assert (c.feedback, c.feedback_time, c.feedback_detrend) == ("characteristic", "linear", 0.0)
+    old = parse({**COUPLED, "coupling": {"mode": "two-way", "feedback": "state",
+                                         "feedback_time": "hold", "feedback_detrend": 3.0}})
+    c = coupling_settings(old)
+    assert (c.feedback, c.feedback_time, c.feedback_detrend) == ("state", "hold", 3.0)
+    with pytest.raises(SceneError) as e:
+        parse({**COUPLED, "coupling": {"mode": "two-way", "feedback": "riemann",
+                                       "feedback_time": "cubic", "feedback_detrend": -1.0}})
+    text = str(e.value)
+    assert "coupling.feedback = 'riemann': Input should be 'characteristic' or 'state'" in text
+    assert "coupling.feedback_time = 'cubic': Input should be 'linear' or 'hold'" in text
+    assert "coupling.feedback_detrend = -1.0: Input should be greater than or equal to 0" in text
+    with pytest.raises(ValueError, match="coupling.feedback = 'dirichlet': expected one of"):
+        Feedback(kind="dirichlet")

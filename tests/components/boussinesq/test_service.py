@@ -85,14 +85,14 @@ def test_two_way_coupled_end_over_the_interface():
     svc = BoussinesqService()
     svc.setup(scene)
     svc.advance(0.02)
-    svc.impose_boundary(BoundaryState(side="right", t=np.array([0.02, 0.04]),
+    svc.impose_boundary(BoundaryState(side="right", kind="state", t=np.array([0.02, 0.04]),
                                       eta=np.array([0.001, 0.002]),
                                       u_alpha=np.array([0.0, 0.01])))
     svc.advance(0.04)
     f = svc.fields()
     assert f.eta[-1] == pytest.approx(0.002) and f.u[-1] == pytest.approx(0.01)
     with pytest.raises(ValueError, match="it is a sponge"):
-        svc.impose_boundary(BoundaryState(side="left", t=np.array([0.04]),
+        svc.impose_boundary(BoundaryState(side="left", kind="state", t=np.array([0.04]),
                                           eta=np.array([0.0]), u_alpha=np.array([0.0])))
 
 

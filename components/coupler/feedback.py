@@ -1,0 +1,114 @@
+"""What the coupler feeds back from SPH to the wave model's coupled end (two-way, implicit).
+
+SPH returns, per window, its interface state (eta, u_alpha) averaged over the window and
+centred on the window's middle. This module turns those samples into the BoundaryState the
+wave model gets for a window. Three independent choices (scene keys under [coupling]):
+
+- ``feedback`` (BoundaryState.kind): ``"state"`` imposes (eta, u_alpha) as Dirichlet values
+  (over-determines the hyperbolic end: whatever of the wave model's outgoing wave SPH does
+  not match is reflected); ``"characteristic"`` lets the wave model impose only the
+  incoming characteristic of SPH's state, its own outgoing wave leaving through the
+  radiation condition (components/boussinesq/ends.py derives it).
+- ``feedback_time``: ``"hold"`` keeps the last sample over the window (first order: the data
+  lag the window by one and a half windows in two-way); ``"linear"`` uses the line through
+  the last two samples at their centre times, evaluated at the window's ends (two-way:
+  extrapolated 0.5 and 1.5 windows ahead; implicit: through the previous window's sample
+  and the current iterate).
+- ``feedback_detrend`` (s, 0 = off): remove SPH's slow mean-level drift (the open boundary
+  loses or gains mass, which is not physics the wave model should inherit) by subtracting
+  a low-pass mean of the samples: two cascaded exponential running means of time constant
+  tau each (a second-order low-pass; it passes 1/(1 + (omega tau)^2) of a wave of angular
+  frequency omega, 0.4 % at T = 1.2 s, tau = 3 s, and lags a linear drift by 2 tau). The
+  filter starts at the first sample, so SPH's still-water measuring offset goes too.
+The coupler itself computes no physics: the characteristic split needs the wave model's
+dispersion, so it happens in the wave model.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from interfaces.wave_model import BoundaryState
+
+FEEDBACK_KINDS = ("state", "characteristic")
+FEEDBACK_TIMES = ("hold", "linear")
+
+
+@dataclass
+class Feedback:
+    kind: str = "state"
+    time: str = "hold"
+    detrend: float = 0.0             # s, time constant of each low-pass stage (0: off)
+    window: float = 0.02             # s, the exchange window (one sample per window)
+    side: str = "right"
+    samples: list[tuple[float, float, float]] = field(default_factory=list)   # t, eta, u
+    mean: np.ndarray | None = None   # (2 stages, eta/u)
+
+    def __post_init__(self) -> None:
+        if self.kind not in FEEDBACK_KINDS:
+            raise ValueError(f"coupling.feedback = {self.kind!r}: expected one of "
+                             f"{', '.join(FEEDBACK_KINDS)}")
+        if self.time not in FEEDBACK_TIMES:
+            raise ValueError(f"coupling.feedback_time = {self.time!r}: expected one of "
+                             f"{', '.join(FEEDBACK_TIMES)}")
+        if not self.detrend >= 0:
+            raise ValueError(f"coupling.feedback_detrend = {self.detrend!r}: expected a time "
+                             "constant >= 0 s (0: keep the mean)")
+
+    # -- the filter --------------------------------------------------------------------
+    def _mean_after(self, eta: float, u: float) -> np.ndarray | None:
+        if self.detrend <= 0:
+            return None
+        x = np.array([eta, u])
+        if self.mean is None:
+            return np.vstack([x, x])
+        a = min(1.0, self.window / self.detrend)
+        m = self.mean.copy()
+        m[0] += a * (x - m[0])
+        m[1] += a * (m[0] - m[1])
+        return m
+
+    def _fed(self, eta: float, u: float, mean: np.ndarray | None) -> tuple[float, float]:
+        if mean is None:
+            return eta, u
+        return eta - float(mean[1, 0]), u - float(mean[1, 1])
+
+    def accept(self, t: float, eta: float, u: float) -> tuple[float, float]:
+        """Record SPH's sample of a finished window; returns what is fed back from it."""
+        self.mean = self._mean_after(eta, u)
+        fe, fu = self._fed(eta, u, self.mean)
+        self.samples = (self.samples + [(float(t), fe, fu)])[-2:]
+        return fe, fu
+
+    # -- what the wave model gets ------------------------------------------------------
+    def boundary(self, t0: float, t1: float,
+                 candidate: tuple[float, float, float] | None = None) -> BoundaryState | None:
+        """The BoundaryState for the window [t0, t1] from the accepted samples, and (implicit)
+        the current iterate ``candidate`` = (t, eta, u) of this window; None before any."""
+        pts = list(self.samples)
+        if candidate is not None:
+            tc, e, u = candidate
+            pts.append((float(tc), *self._fed(e, u, self._mean_after(e, u))))
+        if not pts:
+            return None
+        ts = np.array([t0, t1])
+        if self.time == "linear" and len(pts) >= 2:
+            (ta, ea, ua), (tb, eb, ub) = pts[-2], pts[-1]
+            s = (ts - tb) / (tb - ta)
+            eta, u = eb + s * (eb - ea), ub + s * (ub - ua)
+        else:
+            eta, u = np.full(2, pts[-1][1]), np.full(2, pts[-1][2])
+        return BoundaryState(side=self.side, kind=self.kind, t=ts, eta=np.asarray(eta, float),
+                             u_alpha=np.asarray(u, float))
+
+    # -- restart -----------------------------------------------------------------------
+    def state(self) -> dict:
+        return {"samples": [list(s) for s in self.samples],
+                "mean": None if self.mean is None else self.mean.tolist()}
+
+    def restore(self, state: dict) -> None:
+        self.samples = [tuple(float(v) for v in s) for s in state.get("samples", [])]
+        m = state.get("mean")
+        self.mean = None if m is None else np.array(m, dtype=float)
