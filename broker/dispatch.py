@@ -14,7 +14,6 @@ import time
 from typing import Any
 
 from broker.errors import ArgumentTypeError, LifecycleError, MethodNotFound
-from broker.types import convert
 
 
 class Dispatcher:
@@ -70,16 +69,17 @@ class Dispatcher:
         info = self._guard(method)
         if not isinstance(args, dict):
             raise ArgumentTypeError(f"{method}: arguments must be a map of name -> value")
-        structs = self.iface.structs
-        if len(args) != len(info.args) or not all(n in args for n, _ in info.args):
-            names = [n for n, _ in info.args]
+        plan = self.iface.plans[method]
+        if args.keys() != plan.name_set:
+            names = plan.names
             missing = [n for n in names if n not in args]
             extra = [n for n in args if n not in names]
             raise ArgumentTypeError(f"{method}: arguments do not match the interface: "
                                     f"missing {missing}, unexpected {extra}")
-        call_args = [convert(t, args[n], f"{method}({n})", structs, False) for n, t in info.args]
+        call_args = [conv(args[n], path) for n, conv, path in
+                     zip(plan.names, plan.args_from_wire, plan.service_paths, strict=True)]
         result = getattr(self.service, method)(*call_args)
-        out = convert(info.returns, result, f"{method} result", structs, True)
+        out = plan.result_to_wire(result, f"{method} result")
         self._after(info)
         return out
 

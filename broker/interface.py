@@ -8,10 +8,10 @@ from __future__ import annotations
 
 import hashlib
 import json
-from dataclasses import dataclass, fields, is_dataclass
+from dataclasses import dataclass, field, fields, is_dataclass
 
 from broker.errors import InterfaceError
-from broker.types import StructInfo, TypeExpr, parse_type
+from broker.types import Converter, StructInfo, TypeExpr, compile_converter, parse_type
 
 CODEGEN_VERSION = 1
 
@@ -27,12 +27,41 @@ class MethodInfo:
 
 
 @dataclass(frozen=True)
+class MethodPlan:
+    """A method's converters, compiled once: what a call does besides moving bytes."""
+
+    names: tuple[str, ...]
+    name_set: frozenset[str]
+    client_paths: tuple[str, ...]           # error paths, e.g. "wave_model.advance(t)"
+    service_paths: tuple[str, ...]          # e.g. "advance(t)"
+    args_to_wire: tuple[Converter, ...]
+    args_from_wire: tuple[Converter, ...]
+    result_to_wire: Converter
+    result_from_wire: Converter
+
+    @classmethod
+    def build(cls, iface: str, m: MethodInfo, structs: dict[str, StructInfo]) -> MethodPlan:
+        names = tuple(a for a, _ in m.args)
+        return cls(names, frozenset(names), tuple(f"{iface}.{m.name}({a})" for a in names),
+                   tuple(f"{m.name}({a})" for a in names),
+                   tuple(compile_converter(t, structs, True) for _, t in m.args),
+                   tuple(compile_converter(t, structs, False) for _, t in m.args),
+                   compile_converter(m.returns, structs, True),
+                   compile_converter(m.returns, structs, False))
+
+
+@dataclass(frozen=True)
 class Interface:
     name: str
     version: str
     hash: str
     methods: dict[str, MethodInfo]
     structs: dict[str, StructInfo]
+    plans: dict[str, MethodPlan] = field(default_factory=dict, compare=False, repr=False)
+
+    def __post_init__(self) -> None:
+        for m, info in self.methods.items():
+            self.plans[m] = MethodPlan.build(self.name, info, self.structs)
 
     @classmethod
     def build(cls, canonical: dict, expected_hash: str, struct_classes: dict[str, type],

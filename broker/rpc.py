@@ -54,8 +54,7 @@ class RpcClient:
         self._ctx = ctx or transport.context()
         self._sock = transport.connect_dealer(endpoint, identity=self.session, curve=curve,
                                               ctx=self._ctx)
-        self._poller = zmq.Poller()
-        self._poller.register(self._sock, zmq.POLLIN)
+        self._sock.rcvtimeo = max(1, int(hb_period * 1000 / 2))   # liveness checks between
         self._next_id = 1
         self._dead: ServiceDied | None = None
         self.last_seen = time.monotonic()
@@ -122,10 +121,9 @@ class RpcClient:
 
     def wait(self, rid: int, method: str, timeout: float | None = None) -> Any:
         t_end = None if timeout is None else time.monotonic() + timeout
-        poll_ms = max(1, int(self.hb_period * 1000 / 2))
         while True:
-            if self._poller.poll(poll_ms):
-                frames = transport.recv_frames(self._sock, 1)
+            frames = transport.recv_frames(self._sock, 1)
+            if frames is not None:
                 self.last_seen = time.monotonic()
                 header = wire.decode(frames, self.limits)
                 if header.get("id") != rid:
@@ -264,13 +262,11 @@ class RpcServer:
         self._in_main = threading.current_thread() is threading.main_thread()
         self._hb.start()
         sock = self._sock
-        poll_ms = int(self.hb_period * 1000)
+        sock.rcvtimeo = int(self.hb_period * 1000)          # stop requests seen between
         try:
             while not self.stop_requested.is_set():
-                if not sock.poll(poll_ms):
-                    continue
                 frames = transport.recv_frames(sock, 2)
-                if len(frames) < 2:
+                if frames is None or len(frames) < 2:
                     continue
                 if not self.handle(frames[0], frames[1:]):
                     self.exit_reason = self.exit_reason or "finalized"

@@ -19,7 +19,6 @@ from broker import rpc, transport
 from broker.dispatch import Dispatcher
 from broker.errors import ConnectError, InterfaceMismatch, ServiceDied
 from broker.interface import Interface
-from broker.types import convert
 
 
 class ServiceBase(abc.ABC):  # noqa: B024 - generated subclasses add the abstract methods
@@ -54,13 +53,11 @@ class RemoteChannel:
         self.component = client.component
 
     def call(self, method: str, args: tuple) -> Any:
-        info = self.iface.methods[method]
-        structs = self.iface.structs
-        wire_args = {name: convert(t, v, f"{self.iface.name}.{method}({name})", structs, True)
-                     for (name, t), v in zip(info.args, args, strict=True)}
+        plan = self.iface.plans[method]
+        wire_args = {name: conv(v, path) for name, conv, v, path in
+                     zip(plan.names, plan.args_to_wire, args, plan.client_paths, strict=True)}
         result = self.rpc.call(method, wire_args, timeout=self.call_timeout)
-        return convert(info.returns, result, f"{self.iface.name}.{method} result", structs,
-                       False)
+        return plan.result_from_wire(result, f"{self.iface.name}.{method} result")
 
     def describe(self) -> dict:
         return self.rpc.call("_describe", {}, timeout=10.0)

@@ -174,11 +174,20 @@ def connect_dealer(endpoint: str, *, identity: bytes, curve: CurveClient | None 
     return sock
 
 
-def recv_frames(sock: zmq.Socket, n_copy: int) -> list:
+def recv_frames(sock: zmq.Socket, n_copy: int) -> list | None:
     """Receive a multipart message: the first ``n_copy`` frames (routing id, header) as
     bytes, the rest (array data) as zero-copy zmq.Frames. Bytes are cheaper for the small
-    frames every message has; frames avoid copying large arrays."""
-    frames: list = [sock.recv(copy=True)]
+    frames every message has; frames avoid copying large arrays.
+
+    On a socket with ZMQ_RCVTIMEO set, returns None when nothing came in that time. Callers
+    wait that way, with a blocking receive, rather than with a poll followed by a receive:
+    ~20 us less per message on an idle VM (measured beside benchmarks/bench_rpc.py). The
+    rest of a multipart message is there once its first frame is.
+    """
+    try:
+        frames: list = [sock.recv(copy=True)]
+    except zmq.Again:
+        return None
     while sock.rcvmore:
         frames.append(sock.recv(copy=len(frames) < n_copy))
     return frames

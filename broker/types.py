@@ -16,7 +16,7 @@ dataclasses). Both raise :class:`ArgumentTypeError` naming the path of the offen
 from __future__ import annotations
 
 import re
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Any
 
@@ -242,3 +242,95 @@ def convert(t: TypeExpr, v: Any, path: str, structs: Mapping[str, StructInfo],
                                 f"missing {missing}, unexpected {extra}")
     return info.cls(**{f: convert(ft, v[f], f"{path}.{f}", structs, False)
                        for f, ft in info.fields})
+
+
+Converter = Callable[[Any, str], Any]
+
+
+def compile_converter(t: TypeExpr, structs: Mapping[str, StructInfo], to_wire: bool) -> Converter:
+    """A function ``f(value, path)`` equal to ``convert(t, value, path, structs, to_wire)``.
+
+    It accepts the values that need no conversion (an array of the declared dtype and ndim,
+    a Python float for float64, a struct built by the caller, ...) without walking the type
+    and without building path strings; anything else goes to :func:`convert`, which converts
+    it or raises the error naming the path. Built once per method (``Interface.plan``).
+    """
+    def generic(v: Any, path: str) -> Any:
+        return convert(t, v, path, structs, to_wire)
+
+    k = t.kind
+    if k == "scalar":
+        fast_type = _FAST_SCALARS.get(t.name)
+        if t.name == "any":
+            return lambda v, path: v
+        if t.name == "none":
+            return lambda v, path: None if v is None else generic(v, path)
+        if t.name == "int64":
+            return lambda v, path: v if type(v) is int and _INT64_MIN <= v <= _INT64_MAX \
+                else generic(v, path)
+        return lambda v, path: v if type(v) is fast_type else generic(v, path)
+    if k == "ndarray":
+        want, ndim = np.dtype(DTYPES[t.name]), t.ndim
+
+        def array(v: Any, path: str) -> Any:
+            if type(v) is np.ndarray and v.ndim == ndim and (v.dtype is want or v.dtype == want):
+                return v
+            return generic(v, path)
+        return array
+    assert k == "struct" or t.item is not None
+    if k == "optional":
+        inner = compile_converter(t.item, structs, to_wire)  # type: ignore[arg-type]
+        return lambda v, path: None if v is None else inner(v, path)
+    if k == "list":
+        item = compile_converter(t.item, structs, to_wire)  # type: ignore[arg-type]
+
+        def seq(v: Any, path: str) -> Any:
+            if type(v) is list or type(v) is tuple:
+                try:
+                    return [item(x, "") for x in v]
+                except ArgumentTypeError:
+                    pass                                  # again, for the error's path
+            return generic(v, path)
+        return seq
+    if k == "dict":
+        item = compile_converter(t.item, structs, to_wire)  # type: ignore[arg-type]
+
+        def mapping(v: Any, path: str) -> Any:
+            if type(v) is dict:
+                try:
+                    out = {}
+                    for key, x in v.items():
+                        if type(key) is not str:
+                            break
+                        out[key] = item(x, "")
+                    else:
+                        return out
+                except ArgumentTypeError:
+                    pass                                  # again, for the error's path
+            return generic(v, path)
+        return mapping
+    info = structs[t.name]
+    cls, names = info.cls, tuple(f for f, _ in info.fields)
+    convs = tuple(compile_converter(ft, structs, to_wire) for _, ft in info.fields)
+    pairs = tuple(zip(names, convs, strict=True))
+    if to_wire:
+        def struct_out(v: Any, path: str) -> Any:
+            if type(v) is cls:
+                try:
+                    return {f: c(getattr(v, f), "") for f, c in pairs}
+                except ArgumentTypeError:
+                    pass
+            return generic(v, path)
+        return struct_out
+
+    def struct_in(v: Any, path: str) -> Any:
+        if type(v) is dict and len(v) == len(names):
+            try:
+                return cls(**{f: c(v[f], "") for f, c in pairs})
+            except (ArgumentTypeError, KeyError):
+                pass
+        return generic(v, path)
+    return struct_in
+
+
+_FAST_SCALARS: dict[str, type] = {"bool": bool, "float64": float, "str": str, "bytes": bytes}

@@ -30,6 +30,24 @@ INLINE_BYTES = 2048            # smaller arrays travel inside the header, not as
 _DTYPES = {s: np.dtype(s) for s in ("|b1", "|i1", "|u1", "<i2", "<u2", "<i4", "<u4", "<i8",
                                     "<u8", "<f4", "<f8", "<c8", "<c16")}
 ALLOWED_DTYPES = frozenset(_DTYPES)
+_SEND_DTYPES = {d: s for s, d in _DTYPES.items()}     # dtypes sent as they are -> wire name
+
+
+def _sendable(a: np.ndarray) -> tuple[np.ndarray, str]:
+    """An array of a dtype not sent as it is: big-endian ones are swapped, others refused."""
+    if a.dtype.byteorder == ">" or (a.dtype.byteorder == "=" and not np.little_endian):
+        a = a.astype(a.dtype.newbyteorder("<"))
+    dt = a.dtype.str
+    if dt not in ALLOWED_DTYPES:
+        raise WireError(f"cannot send an array of dtype {a.dtype} (allowed: bool, ints, floats, "
+                        "complex)")
+    return a, dt
+
+
+def _ext(data: bytes) -> msgpack.ExtType:
+    """An array reference; tuple.__new__ skips ExtType's Python-level argument checks
+    (~0.6 us a call), which EXT_NDARRAY and bytes data satisfy by construction."""
+    return tuple.__new__(msgpack.ExtType, (EXT_NDARRAY, data))
 
 
 @dataclass(frozen=True)
@@ -59,18 +77,15 @@ class _Packer:
     def default(self, obj: Any) -> Any:
         if isinstance(obj, np.ndarray):
             a = obj
-            if a.dtype.byteorder == ">" or (a.dtype.byteorder == "=" and np.little_endian is False):
-                a = a.astype(a.dtype.newbyteorder("<"))
-            dt = a.dtype.str
-            if dt not in ALLOWED_DTYPES:
-                raise WireError(f"cannot send an array of dtype {a.dtype} (allowed: bool, ints, "
-                                "floats, complex)")
+            dt = _SEND_DTYPES.get(a.dtype)
+            if dt is None:
+                a, dt = _sendable(a)
             if a.nbytes <= INLINE_BYTES:
-                return msgpack.ExtType(EXT_NDARRAY, self.ext.pack([0, dt, a.shape, a.tobytes()]))
+                return _ext(self.ext.pack([0, dt, a.shape, a.tobytes()]))
             if not a.flags.c_contiguous:
                 a = np.ascontiguousarray(a)
             self.frames.append(a)
-            return msgpack.ExtType(EXT_NDARRAY, self.ext.pack([len(self.frames), dt, a.shape]))
+            return _ext(self.ext.pack([len(self.frames), dt, a.shape]))
         if isinstance(obj, np.generic):             # numpy scalars -> Python scalars
             return obj.item()
         if isinstance(obj, (tuple, set, frozenset)):
@@ -82,8 +97,7 @@ class _Packer:
 _local = threading.local()
 
 
-def _unpack_ref(data: bytes) -> list:
-    return msgpack.unpackb(data, raw=False, use_list=True)
+_unpack_ref = msgpack.unpackb           # defaults: raw=False, use_list=True, strict map keys
 
 
 def encode(header: dict) -> list[Any]:
@@ -166,7 +180,8 @@ def decode(frames: list[Any], limits: Limits = DEFAULT_LIMITS) -> dict:
         if count * dtype.itemsize != len(buf):
             raise WireError(f"array frame {idx} has {len(buf)} bytes, its header "
                             f"declares {shape} x {dtype} = {count * dtype.itemsize}")
-        return np.frombuffer(buf, dtype=dtype).reshape(shape)
+        a = np.frombuffer(buf, dtype=dtype)
+        return a if len(shape) == 1 else a.reshape(shape)
 
     try:
         header = msgpack.unpackb(bufs[0], raw=False, ext_hook=ext_hook, strict_map_key=True,
@@ -185,6 +200,11 @@ _REQUEST_KEYS = {"v": int, "id": int, "iface": str, "hash": str, "method": str, 
 
 def check_request(header: dict) -> None:
     """Validate the envelope of a request header (not its arguments)."""
+    g = header.get
+    if (type(g("v")) is int and type(g("id")) is int and type(g("iface")) is str
+            and type(g("hash")) is str and type(g("method")) is str and type(g("args")) is dict
+            and header["v"] == PROTOCOL_VERSION):
+        return                                           # the well-formed request
     for key, typ in _REQUEST_KEYS.items():
         if key not in header:
             raise WireError(f"request header lacks {key!r}")
