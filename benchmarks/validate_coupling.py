@@ -9,6 +9,8 @@ Checks (issue: coupled runs end to end):
 - with the wall at x = 2.5 m, a wave-model gauge (x = -2 m) against the wave model alone
   with the same wall: two-way RMS error < 10 % of H over 10 periods, below one-way's;
 - implicit converges in <= 5 iterations per window;
+- two-way runs with both feedback kinds: coupling.feedback = characteristic (the scene's)
+  and state (the earlier Dirichlet end);
 - mass: water volume in both domains plus the interface flux balances within 1 %.
 
     python benchmarks/validate_coupling.py [--duration 20] [--dr 0.02] [--out DIR]
@@ -88,6 +90,8 @@ def main(argv: list[str] | None = None) -> int:
                                                    "boussinesq.sponge.right=3.0",
                                                    "bathymetry.points=[[-10.0,-0.5],[3.0,-0.5]]"]),
         "two_way": run("flat_bottom_two_way.toml", out / "two_way", dur + coarse(ns.dr)),
+        "two_way_state": run("flat_bottom_two_way.toml", out / "two_way_state",
+                             dur + coarse(ns.dr) + ["coupling.feedback=state"]),
         "implicit": run("flat_bottom_two_way.toml", out / "implicit",
                         [f"scene.duration={ns.implicit_duration}", "coupling.mode=implicit"]
                         + coarse(ns.dr)),
@@ -102,6 +106,8 @@ def main(argv: list[str] | None = None) -> int:
                  "window_s": [3.0, t_back]}
     t0, t1 = max(d - 10 * T, 0.0), d
     res["two_way_vs_bsq_wall_gm2"] = compare(out / "two_way", out / "bsq_wall", "g_m2", t0, t1)
+    res["two_way_state_vs_bsq_wall_gm2"] = compare(out / "two_way_state", out / "bsq_wall",
+                                                   "g_m2", t0, t1)
     res["one_way_vs_bsq_wall_gm2"] = compare(out / "one_way_wall", out / "bsq_wall", "g_m2",
                                              t0, t1)
     res["last_10_periods_s"] = [t0, t1]
@@ -150,7 +156,8 @@ def figure(out: Path, path: Path, t_back: float) -> None:
     ax = axes[1]
     for run_, label, style in (("bsq_wall", "wave model alone, wall at 2.5 m", "k-"),
                                ("one_way_wall", "one-way", "C1-"),
-                               ("two_way", "two-way", "C0-"),
+                               ("two_way_state", "two-way, Dirichlet state fed back", "C3:"),
+                               ("two_way", "two-way, incoming characteristic fed back", "C0-"),
                                ("implicit", "implicit", "C2--")):
         if (out / run_ / "gauges.csv").exists():
             t, y = gauge(out / run_, "g_m2")

@@ -151,9 +151,9 @@ class Coupling(_T):
         "characteristic", description="two-way/implicit: what the wave model's coupled end "
         "takes from SPH: the incoming characteristic of its state (absorbing-generating end) "
         "or the state itself as Dirichlet eta and u_alpha (components/coupler/feedback.py)")
-    feedback_time: Literal["linear", "hold"] = Field(
-        "linear", description="two-way/implicit: SPH's samples over a window: the line "
-        "through the last two (extrapolated in two-way) or the last one held")
+    feedback_time: Literal["hold", "linear"] = Field(
+        "hold", description="two-way/implicit: SPH's samples over a window: the last one "
+        "held, or (implicit only) the line through the last two")
     feedback_detrend: float = Field(
         0.0, ge=0, description="two-way/implicit: time constant (s) of the low-pass mean of "
         "SPH's returned state removed before feedback (SPH's mean-level drift); 0: keep it")
@@ -179,6 +179,15 @@ class Gauge(_T):
     x: float
 
 
+class Probe(_T):
+    """A pressure probe at (x, z) in the SPH domain: pressure (Pa) by SPH interpolation,
+    written to probes.csv each exchange window (the force/pressure measure of a structure)."""
+
+    name: str = Field(pattern=r"^[A-Za-z_][A-Za-z0-9_.-]*$")
+    x: float
+    z: float
+
+
 class Output(_T):
     every: float = Field(0.1, gt=0, description="s between field/particle snapshots")
     vtu: bool = True
@@ -194,6 +203,7 @@ class Scene(_T):
     coupling: Coupling = Coupling()
     obstacles: list[Obstacle] = []
     gauges: list[Gauge] = []
+    probes: list[Probe] = []
     output: Output = Output()
 
     @model_validator(mode="after")

@@ -54,7 +54,7 @@ class CouplingSettings:
     max_iterations: int = 5
     relaxation: float = 0.5
     pipeline: bool = True
-    feedback: str = "state"          # BoundaryState.kind: state | characteristic
+    feedback: str = "characteristic"  # BoundaryState.kind: characteristic | state
     feedback_time: str = "hold"      # hold | linear
     feedback_detrend: float = 0.0    # s, low-pass time constant of the removed mean (0: off)
     snapshot_every: float = 0.1      # s between field/particle snapshots

@@ -70,7 +70,11 @@ def _break(rule_index: int) -> dict:
         10: lambda d: d.update(output={"every": 0.01}),
         11: lambda d: d.update(gauges=[{"name": "a", "x": -2.0}, {"name": "a", "x": -1.0}]),
         12: lambda d: d["coupling"].update(connect={"sph": "host:5555"}),
-        13: lambda d: d["coupling"].update(feedback_detrend=0.5),
+        13: lambda d: d["coupling"].update(feedback_time="linear"),
+        14: lambda d: d["coupling"].update(feedback_detrend=0.5),
+        15: lambda d: d.update(probes=[{"name": "p", "x": 1.0, "z": -0.2},
+                                       {"name": "p", "x": 2.0, "z": -0.2}]),
+        16: lambda d: d.update(probes=[{"name": "p", "x": -1.0, "z": -0.2}]),
     }
     edit = edits[rule_index]
     if edit is None:
@@ -123,17 +127,17 @@ def test_feedback_keys_reach_the_coupler_and_bad_values_are_named() -> None:
 
     scene = parse(COUPLED)
     c = coupling_settings(scene)
-    assert (c.feedback, c.feedback_time, c.feedback_detrend) == ("characteristic", "linear", 0.0)
-    old = parse({**COUPLED, "coupling": {"mode": "two-way", "feedback": "state",
-                                         "feedback_time": "hold", "feedback_detrend": 3.0}})
-    c = coupling_settings(old)
-    assert (c.feedback, c.feedback_time, c.feedback_detrend) == ("state", "hold", 3.0)
+    assert (c.feedback, c.feedback_time, c.feedback_detrend) == ("characteristic", "hold", 0.0)
+    other = parse({**COUPLED, "coupling": {"mode": "implicit", "feedback": "state",
+                                           "feedback_time": "linear", "feedback_detrend": 3.0}})
+    c = coupling_settings(other)
+    assert (c.feedback, c.feedback_time, c.feedback_detrend) == ("state", "linear", 3.0)
     with pytest.raises(SceneError) as e:
         parse({**COUPLED, "coupling": {"mode": "two-way", "feedback": "riemann",
                                        "feedback_time": "cubic", "feedback_detrend": -1.0}})
     text = str(e.value)
     assert "coupling.feedback = 'riemann': Input should be 'characteristic' or 'state'" in text
-    assert "coupling.feedback_time = 'cubic': Input should be 'linear' or 'hold'" in text
+    assert "coupling.feedback_time = 'cubic': Input should be 'hold' or 'linear'" in text
     assert "coupling.feedback_detrend = -1.0: Input should be greater than or equal to 0" in text
     with pytest.raises(ValueError, match="coupling.feedback = 'dirichlet': expected one of"):
         Feedback(kind="dirichlet")
