@@ -1,6 +1,8 @@
 """Run outputs (DESIGN.md §6), flushed at every exchange window.
 
 - gauges.csv            ``t,<gauge names>``, eta in m, one row per window, flushed each row.
+- probes.csv            ``t,<probe names>``, SPH pressure in Pa at the [[probes]] points, the
+                        same way (scenes with probes only).
 - boussinesq.nc         eta(t, x), u(t, x): NetCDF-3 (64-bit offset) with an unlimited time
                         dimension, synced after each record, so a crash leaves a valid file
                         up to the last snapshot (an HDF5-based NetCDF-4 file can be left

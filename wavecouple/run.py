@@ -17,6 +17,7 @@ from pathlib import Path
 from typing import Any
 
 import msgpack
+import numpy as np
 
 import wavecouple
 from broker import wire
@@ -176,6 +177,13 @@ def execute(scene: Scene, out: Path, *, transport: str | None = None,
             gauges = outputs.GaugeWriter(out / "gauges.csv",
                                          [g.name for g in scene.gauges], resume_t)
             writers.append(gauges)
+            probes_w = None
+            if sph is not None and scene.probes:
+                probes_w = outputs.GaugeWriter(out / "probes.csv",
+                                               [p.name for p in scene.probes], resume_t)
+                writers.append(probes_w)
+                probe_x = np.array([p.x for p in scene.probes], dtype=float)
+                probe_z = np.array([p.z for p in scene.probes], dtype=float)
             fields_w = parts_w = None
             if wave is not None and scene.output.netcdf:
                 fields_w = outputs.FieldWriter(out / "boussinesq.nc", coupler.grid.x, resume_t)
@@ -186,6 +194,10 @@ def execute(scene: Scene, out: Path, *, transport: str | None = None,
 
             def observe(w: Window) -> None:
                 gauges.write(w.t, w.gauges)
+                if probes_w is not None:          # SPH is idle between windows
+                    pressure = sph.sample_pressure(probe_x, probe_z)
+                    probes_w.write(w.t, {p.name: float(v) for p, v in
+                                         zip(scene.probes, pressure, strict=True)})
                 if fields_w is not None and w.fields is not None:
                     fields_w.write(w.fields)
                 if parts_w is not None and w.particles is not None:

@@ -49,7 +49,8 @@ def test_coupled_gauges_agree_over_library_ipc_tcp(tmp_path: Path) -> None:
 
 
 def test_restart_gives_the_same_gauges(tmp_path: Path) -> None:
-    over = [*COARSE, "scene.duration=0.2", "coupling.checkpoint_every=4"]
+    over = [*COARSE, "scene.duration=0.2", "coupling.checkpoint_every=4",
+            "probes=[{name = 'p1', x = 1.0, z = -0.25}, {name = 'p2', x = 2.0, z = -0.45}]"]
     straight = runmod.execute(load(FB, over), tmp_path / "straight", transport="library")
     assert straight.status == "completed", straight.reason
     part = runmod.execute(load(FB, over), tmp_path / "cut", transport="library",
@@ -60,6 +61,16 @@ def test_restart_gives_the_same_gauges(tmp_path: Path) -> None:
     a, b = _gauges(tmp_path / "straight"), _gauges(tmp_path / "cut")
     assert a.shape == b.shape
     assert np.max(np.abs(a - b)) <= 1e-10
+    # pressure probes: the same after the restart, and hydrostatic in still water (the
+    # wave reaches SPH only after ~4 s): rho0 g depth within 6 % at this coarse h/dr = 25
+    # (measured +4.5 %; the same probes in the closed hydrostatic tank read +3.5..4 % at
+    # h/dr = 25 and -2..+0.4 % at h/dr = 50, docs/results.md)
+    tp, p = read_gauges(tmp_path / "straight" / "probes.csv")
+    tq, q = read_gauges(tmp_path / "cut" / "probes.csv")
+    assert tp.shape == tq.shape == (a.shape[0],)
+    for name, depth in (("p1", 0.25), ("p2", 0.45)):
+        assert np.max(np.abs(p[name] - q[name])) <= 1e-6
+        assert np.median(p[name][1:]) == pytest.approx(1000.0 * 9.81 * depth, rel=0.06)
 
 
 def test_killing_the_sph_service_fails_the_run_and_stops_the_wave_model(tmp_path: Path) -> None:

@@ -69,7 +69,8 @@ def test_quick_study_on_a_tiny_scene(tmp_path) -> None:
 
     cfg = Path(__file__).resolve().parents[2] / "configs" / "flat_bottom.toml"
     base = load(cfg, ["scene.duration=0.6", "sph.dr=0.025", "sph.x1=1.2",
-                      "gauges=[{name = 'a', x = -2.0}, {name = 'b', x = 0.5}]"])
+                      "gauges=[{name = 'a', x = -2.0}, {name = 'b', x = 0.5}]",
+                      "probes=[{name = 'p', x = 0.6, z = -0.3}]"])
     rows = speed_accuracy.run(base, tmp_path, quick=True, jobs=2)
     assert (tmp_path / "speed_accuracy.png").stat().st_size > 10_000
     table = list(csv.DictReader((tmp_path / "study.csv").open()))
@@ -80,5 +81,10 @@ def test_quick_study_on_a_tiny_scene(tmp_path) -> None:
     for r in done:
         assert float(r["wall_s"]) > 0 and float(r["cpu_s"]) > 0 and float(r["peak_rss_mb"]) > 0
     assert any(r["pareto"] == "True" for r in table)
+    names = [r["name"] for r in table]
+    assert "one-way-plan-dr1" in names       # the plan moves the interface next to the wall
+    sph_done = [r for r in done if r["family"] != "bsq" and r["reference"] == "False"]
+    assert sph_done and all(math.isfinite(float(r["error_pressure_nrms"])) for r in sph_done)
+    assert all(r["error_pressure_nrms"] == "nan" for r in table if r["family"] == "bsq")
     again = speed_accuracy.run(base, tmp_path, quick=True, jobs=2)     # resumes: no reruns
     assert [r["wall_s"] for r in again] == [r["wall_s"] for r in rows]

@@ -33,3 +33,20 @@ def gauge_error(run: Path, reference: Path, names: list[str], t_from: float = 0.
     tr, gr = read_gauges(reference / "gauges.csv")
     errs = [nrms(t, g[n], tr, gr[n], t_from) for n in names if n in g and n in gr]
     return float(np.mean(errs)) if errs else math.nan
+
+
+def probe_error(run: Path, reference: Path, probes: list[tuple[str, float]], rho0: float,
+                g: float, t_from: float = 0.0) -> float:
+    """The mean normalised RMS error of the dynamic pressure p - rho0 g max(0, -z) over the
+    named (name, z) probes of probes.csv (NaN if a run lacks them). The hydrostatic part is
+    taken out first: it is the same in every run and would hide the wave's pressure."""
+    if not (run / "probes.csv").exists() or not (reference / "probes.csv").exists():
+        return math.nan
+    t, p = read_gauges(run / "probes.csv")
+    tr, pr = read_gauges(reference / "probes.csv")
+    errs = []
+    for name, z in probes:
+        if name in p and name in pr:
+            hydro = rho0 * g * max(0.0, -z)
+            errs.append(nrms(t, p[name] - hydro, tr, pr[name] - hydro, t_from))
+    return float(np.mean(errs)) if errs else math.nan

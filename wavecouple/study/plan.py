@@ -142,7 +142,7 @@ def pre_run_scene(base: Scene, duration: float | None) -> tuple[dict, float]:
         b["right"] = "wall"
         sponge.pop("right", None)
     d.pop("sph", None)
-    d["obstacles"], d["gauges"] = [], []
+    d["obstacles"], d["gauges"], d["probes"] = [], [], []
     d["coupling"] = {"mode": "none", "transport": "library"}
     d["output"] = {**d.get("output", {}), "every": max(b["dt"], 0.05)}
     if duration is not None:

@@ -14,21 +14,25 @@ from typing import Any
 
 from wavecouple.run import split_gauges
 from wavecouple.scene import Scene
+from wavecouple.scene_rules import interface_x
 from wavecouple.study import metrics, runner, variants
 from wavecouple.study.pareto import pareto_front
 
 MARKERS = {"full-sph": "s", "coupled": "o", "bsq": "^"}
 
 
-def rows_for(outcomes: list[runner.Outcome], gauges: list[str], t_from: float
+def rows_for(outcomes: list[runner.Outcome], gauges: list[str], t_from: float,
+             probes: list[tuple[str, float]] = (), rho0: float = 1000.0, g: float = 9.81,
              ) -> list[dict[str, Any]]:
     ref = outcomes[0]
     rows = []
     for o in outcomes:
         v = o.variant
-        err = math.nan
+        err = perr = math.nan
         if o.status == "completed" and ref.status == "completed":
             err = metrics.gauge_error(o.out, ref.out, gauges, t_from)
+            if probes:
+                perr = metrics.probe_error(o.out, ref.out, list(probes), rho0, g, t_from)
         parts = o.summary.get("sph_particles") or {}
         rows.append({"name": v.name, "family": v.family, "mode": v.mode, "model": v.model,
                      "dr": v.dr if v.dr is not None else "",
@@ -39,7 +43,8 @@ def rows_for(outcomes: list[runner.Outcome], gauges: list[str], t_from: float
                      "particles_max": parts.get("max") or "",
                      "sph_steps": o.summary.get("sph_steps", ""),
                      "bsq_steps": o.summary.get("bsq_steps", ""),
-                     "error_eta_nrms": err, "reference": o is ref})
+                     "error_eta_nrms": err, "error_pressure_nrms": perr,
+                     "reference": o is ref})
     front = pareto_front([r["wall_s"] if not r["reference"] else math.nan for r in rows],
                          [r["error_eta_nrms"] for r in rows])
     for i, r in enumerate(rows):
@@ -84,13 +89,38 @@ def chart(rows: list[dict[str, Any]], path: Path, title: str) -> None:
     plt.close(fig)
 
 
+def planned_variant(base: Scene, vs: list[variants.Variant], quick: bool
+                    ) -> variants.Variant | None:
+    """One-way coupling with the interface where `wavecouple plan` puts it (None when that
+    is the base scene's own interface, within a wave-model cell)."""
+    from wavecouple.study.plan import make_plan
+
+    assert base.sph is not None and base.boussinesq is not None
+    plan = make_plan(base)
+    xi = interface_x(base)
+    hand = next(v for v in vs if v.name == "one-way-L0-dr1")     # the base's interface
+    b = hand.scene["boussinesq"]
+    if abs(plan.interface_x - xi) <= (b["x1"] - b["x0"]) / max(b["nx"] - 1, 1):
+        return None
+    dr = base.sph.dr * (2 if quick else 1)
+    v = variants.coupled(base, "one-way", plan.interface_x, dr, "one-way-plan-dr1")
+    v.scene["scene"]["duration"] = hand.scene["scene"]["duration"]
+    return v
+
+
 def run(base: Scene, out: Path, quick: bool, jobs: int, progress=None) -> list[dict[str, Any]]:
     vs = variants.speed_accuracy(base, quick)
+    planned = planned_variant(base, vs, quick)
+    if planned is not None:
+        vs.insert(6, planned)                   # beside the hand-placed one-way variants
     outcomes = runner.run_all(vs, out, jobs, progress)
     _, sph_gauges = split_gauges(base)
     names = [n for n, _ in sph_gauges]
     period = base.waves.period or 1.0
-    rows = rows_for(outcomes, names, t_from=min(3 * period, 0.3 * base.scene.duration))
+    assert base.sph is not None
+    rows = rows_for(outcomes, names, t_from=min(3 * period, 0.3 * base.scene.duration),
+                    probes=[(p.name, p.z) for p in base.probes],
+                    rho0=base.sph.rho0 or 1000.0, g=base.scene.g)
     runner.write_csv(out / "study.csv", rows)
     chart(rows, out / "speed_accuracy.png", f"{base.scene.name}: error against cost")
     return rows

@@ -116,6 +116,7 @@ def bsq_only(base: Scene, model: str, name: str) -> Variant:
     pts = d["bathymetry"]["points"]
     dx = _dx(d, pts)
     s = d.pop("sph")
+    d.pop("probes", None)                            # pressure probes are read from SPH
     b = d["boussinesq"]
     b["model"] = model
     sponge = b.setdefault("sponge", {})
