@@ -57,3 +57,29 @@ def test_breaking_wave_model_case_is_labelled_breaking(tmp_path: Path) -> None:
     assert label == "breaking", (o.status, o.reason, detail)
     x_break = float(detail.split(",")[0].removeprefix("x = "))
     assert -2.0 < x_break < 5.5                                # on the beach
+
+
+def test_sph_mass_through_open_boundaries_is_not_a_loss() -> None:
+    """-3 % mass with -2.9 % net outflow through the driven buffer balances to 0.1 %."""
+    ob = {"left": {"total": {"mass_flux_in": -29.0}}, "timing": {"impose": 0.1}}
+    summary = {"diagnostics": {"sph": {"mass": 970.0, "mass_error_rel": -0.03,
+                                       "open_boundary": ob}}}
+    assert classify("completed", "", summary)[0] == "ok"
+    ob["left"]["total"]["mass_flux_in"] = 0.0
+    assert classify("completed", "", summary)[0] == "mass-loss"
+
+
+def test_generated_long_wave_is_not_a_mass_loss(tmp_path: Path) -> None:
+    """kh = 0.5 in the 13 m flume: the end-time volume is 1 % off (the crest inside the
+    domain), its mean over the last period is not; the label is 'ok'."""
+    from wavecouple.scene import load
+    from wavecouple.study.stability import bsq_sweep
+
+    base = load(CONFIGS / "flat_bottom.toml")
+    v = next(v for v in bsq_sweep(base, [0.5], [0.01], periods=4.0) if "nwogu" in v.name)
+    v.scene.pop("_axes")
+    o = runner.run_one(v, tmp_path)
+    assert o.status == "completed", o.reason
+    raw = abs(o.summary["diagnostics"]["wave"]["mass"]["volume_drift_rel"])
+    label, detail = classify(o.status, o.reason, o.summary, o.out, v.scene["waves"]["period"])
+    assert raw > 0.005 and label == "ok", (raw, label, detail)

@@ -7,7 +7,9 @@ Sweeps, from one base scene:
 Each point is run briefly and classified by the models' own guards, not by crashes:
 ``ok``, ``breaking`` (the wave model left its validity), ``bsq-blowup`` (its guard
 stopped it), ``sph-unstable`` (the SPH guard: density, NaN, escape, dt collapse),
-``coupling-diverged`` (implicit windows that did not converge), ``mass-loss`` (> 1 %),
+``coupling-diverged`` (implicit windows that did not converge), ``mass-loss`` (> 1 %:
+SPH mass change not accounted for by the open-boundary fluxes, or the wave model's volume
+drift; with a wave source, its mean over the last wave period, see :func:`mass_error`),
 ``invalid`` (the scene rules refused it). Writes ``stability.csv`` and one map per model.
 """
 
@@ -29,8 +31,68 @@ LABELS = ("ok", "breaking", "bsq-blowup", "sph-unstable", "coupling-diverged", "
 MASS_LOSS = 0.01
 
 
-def classify(status: str, reason: str, summary: dict[str, Any]) -> tuple[str, str]:
-    """(label, detail) of one run from its summary.json (the guards' verdicts)."""
+def mass_error(summary: dict[str, Any], out: Path | None = None,
+               period: float | None = None) -> dict[str, float]:
+    """Each model's relative mass error, what the ``mass-loss`` label looks at.
+
+    - SPH: the fluid mass change minus the net inflow through its open boundaries (their
+      counters), over the initial mass: water that went through an open boundary was not
+      lost.
+    - Wave model: the volume drift at the end. With a wave source, the instantaneous
+      volume swings with the wave train inside the domain (a long wave in a short flume
+      holds ~1 % of the volume in its unfinished crest), so the drift is averaged over the
+      last wave period, from boussinesq.nc, when the run wrote one.
+    """
+    diag = summary.get("diagnostics") or {}
+    errs: dict[str, float] = {}
+    sph = diag.get("sph") or {}
+    if sph.get("mass_error_rel") is not None:
+        rel = float(sph["mass_error_rel"])
+        zones = sph.get("open_boundary") or {}
+        inflow = sum(float((z.get("total") or {}).get("mass_flux_in", 0.0))
+                     for k, z in zones.items() if isinstance(z, dict) and k != "timing")
+        mass = sph.get("mass")
+        if inflow and mass:
+            mass0 = float(mass) / (1.0 + rel)
+            rel -= inflow / mass0
+        errs["sph"] = rel
+    wave = diag.get("wave") or {}
+    rel_w = wave.get("mass_error_rel")
+    vol = wave.get("mass") or {}
+    if rel_w is None and vol.get("volume_drift_rel") is not None:
+        rel_w = vol["volume_drift_rel"]
+        nc = out / "boussinesq.nc" if out is not None else None
+        if period and nc is not None and nc.exists():
+            volume0 = float(vol["volume"]) / (1.0 + float(rel_w))
+            mean = period_mean_excess_volume(nc, period)
+            if mean is not None:
+                rel_w = mean / volume0
+    if rel_w is not None:
+        errs["wave"] = float(rel_w)
+    return errs
+
+
+def period_mean_excess_volume(nc: Path, period: float) -> float | None:
+    """The integral of eta over x, averaged over the last ``period`` s of boussinesq.nc
+    (None with fewer than 4 records in that time)."""
+    import netCDF4
+
+    with netCDF4.Dataset(nc) as ds:
+        t = np.asarray(ds["t"][:], dtype=float)
+        if t.size < 4:
+            return None
+        sel = t >= t[-1] - period + 1e-9
+        if sel.sum() < 4:
+            return None
+        x = np.asarray(ds["x"][:], dtype=float)
+        eta = np.asarray(ds["eta"][np.nonzero(sel)[0], :], dtype=float)
+    return float(np.mean(np.trapezoid(eta, x, axis=1)))
+
+
+def classify(status: str, reason: str, summary: dict[str, Any], out: Path | None = None,
+             period: float | None = None) -> tuple[str, str]:
+    """(label, detail) of one run from its summary.json (the guards' verdicts); ``out`` and
+    the wave ``period`` let the wave model's mass check average over the last period."""
     if status == "invalid":
         return "invalid", reason
     diag = summary.get("diagnostics") or {}
@@ -52,12 +114,9 @@ def classify(status: str, reason: str, summary: dict[str, Any]) -> tuple[str, st
     brk = wave.get("breaking") or {}
     if brk.get("detected"):              # first: a breaking wave also moves the mean level
         return "breaking", f"x = {brk.get('first_x')}, {brk.get('criterion')}"
-    for name, d in (("wave", wave), ("sph", sph)):
-        rel = d.get("mass_error_rel")
-        if rel is None and name == "wave":
-            rel = (d.get("mass") or {}).get("volume_drift_rel")
-        if rel is not None and abs(float(rel)) > MASS_LOSS:
-            return "mass-loss", f"{name} mass error {float(rel):.3%}"
+    for name, rel in mass_error(summary, out, period).items():
+        if abs(rel) > MASS_LOSS:
+            return "mass-loss", f"{name} mass error {rel:.3%}"
     return "ok", ""
 
 
@@ -181,7 +240,8 @@ def run(base: Scene, out: Path, quick: bool, jobs: int, progress=None) -> list[d
     outcomes = runner.run_all(vs, out, jobs, progress)
     rows = []
     for o in outcomes:
-        label, detail = classify(o.status, o.reason, o.summary)
+        label, detail = classify(o.status, o.reason, o.summary, o.out,
+                                 o.variant.scene.get("waves", {}).get("period"))
         ax = axes[o.variant.name]
         rows.append({"name": o.variant.name, "model": o.variant.model, "x": ax["x"],
                      "y": ax["y"], "label": label, "detail": detail.replace("\n", " "),
