@@ -136,6 +136,28 @@ class SPH(_T):
     outlet_absorb_time: float | None = Field(None, ge=0)
     damping_length: float | None = Field(None, ge=0)
     damping_sigma: float | None = Field(None, gt=0)
+    # USAW walls (sph.walls = "usaw"; components/sph/usaw/model.py; None: its default)
+    usaw_max_segments: int | None = Field(
+        None, ge=4, le=256, description="K, most wall segments one particle may see within "
+        "2h (default 32; overflow is counted in usaw_stats[0])")
+    usaw_wall_dmin: float | None = Field(
+        None, gt=0, le=0.5, description="smallest wall distance in the wall fluxes, in dr "
+        "(default 0.25)")
+    usaw_continuity_wall: float | None = Field(
+        None, ge=1, le=2, description="continuity wall-term weight: 2 energy-balanced "
+        "(default), 1 Ferrand's consistent form (docs/results/sph_usaw.md section 4)")
+    # k-epsilon (sph.viscosity = "k-epsilon"; components/sph/turbulence/kepsilon.py)
+    k_init: float | None = Field(None, gt=0, description="initial k, m2/s2 (default 1e-6)")
+    eps_init: float | None = Field(None, gt=0, description="initial eps, m2/s3 (default 1e-7)")
+    wall_roughness: float | None = Field(
+        None, ge=0, description="equivalent sand roughness k_s of the walls, m (default 0: "
+        "smooth log law)")
+    k_min: float | None = Field(
+        None, gt=0, description="positivity floor of k, m2/s2 (default 1e-12; every use is "
+        "counted in keps_stats)")
+    eps_min: float | None = Field(
+        None, gt=0, description="positivity floor of eps, m2/s3 (default 1e-14; counted "
+        "in keps_stats)")
 
 
 class Coupling(_T):

@@ -139,6 +139,23 @@ RULES: tuple[Rule, ...] = (
 )
 
 
+# [sph] keys read only by one plug-in model (a rule below for each)
+USAW_KEYS = ("usaw_max_segments", "usaw_wall_dmin", "usaw_continuity_wall")
+KEPS_KEYS = ("k_init", "eps_init", "wall_roughness", "k_min", "eps_min")
+
+
+def _model_key_rule(key: str, option: str, value: str, model: str) -> Rule:
+    return Rule((f"sph.{key}", f"sph.{option}"),
+                lambda s: s.sph is not None and getattr(s.sph, key) is not None
+                and getattr(s.sph, option) != value,
+                f"sph.{key} sets the {model} model, which runs only with sph.{option} = "
+                f"{value!r}: select it or remove the key (it would be ignored)")
+
+
+RULES += tuple(_model_key_rule(k, "walls", "usaw", "USAW wall") for k in USAW_KEYS)
+RULES += tuple(_model_key_rule(k, "viscosity", "k-epsilon", "k-epsilon") for k in KEPS_KEYS)
+
+
 def _component_checks(scene: Scene) -> list[str]:
     """Physics checks of each component for the tables the scene has."""
     data = scene.resolved()

@@ -12,9 +12,12 @@ Symplectic for conservative forces (Verlet); the prediction f* only enters the
 velocity/density-dependent terms. Buffer particles (kind 2) drift with the velocity the
 open boundary imposes; walls (kind 1) stay. The next dt is the smallest of
 
-    cfl h / (c0 + |v|max),   0.25 sqrt(h / |a|max),   0.125 h^2 / (nu + nu_t,max)
+    cfl h / (c0 + |v|max),   0.25 sqrt(h / |a|max),   f_v h^2 / (nu + nu_t,max)
 
 (Monaghan 1992; Morris et al. 1997), the viscous limit only when viscosity is physical.
+f_v is the scheme parameter ``visc_dt_factor``: 0.125, lowered by a model's ``derive``
+where its operator needs it (USAW walls with laminar viscosity: 0.05, see
+``components/sph/usaw/laminar.py``).
 """
 
 from __future__ import annotations
@@ -107,7 +110,7 @@ class KickDriftKick:
         nu = p["nu"] if self.viscous else 0.0
         if "nu_t" in s.f:
             nu += max_field(s.n_owned, s.kind, s["nu_t"])
-        lim["viscous"] = 0.125 * h * h / nu if nu > 0 else math.inf
+        lim["viscous"] = p["visc_dt_factor"] * h * h / nu if nu > 0 else math.inf
         dt = min(lim.values())
         if not math.isfinite(dt) or dt != dt:
             return math.nan

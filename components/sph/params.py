@@ -24,6 +24,19 @@ KERNELS = (KERNEL_NAME,)
 SLIPS = ("no-slip", "free-slip")
 # kernels each wall model can integrate (GPUSPH: SA_BOUNDARY only with Wendland)
 WALL_KERNELS = {"dummy": KERNELS, "usaw": (KERNEL_NAME,)}
+# scene keys of the plug-in models: [sph] key -> (scheme parameter its derive hook reads,
+# integer?, (SPHParams option, value) the key needs). Defaults live in the models
+# (usaw/model.py DEFAULTS, turbulence/kepsilon.py DEFAULTS); a key left out keeps them.
+MODEL_KEYS: dict[str, tuple[str, bool, tuple[str, str]]] = {
+    "usaw_max_segments": ("usaw_max_segments", True, ("walls", "usaw")),
+    "usaw_wall_dmin": ("usaw_dmin", False, ("walls", "usaw")),
+    "usaw_continuity_wall": ("usaw_cwall", False, ("walls", "usaw")),
+    "k_init": ("keps_k0", False, ("viscosity", "k-epsilon")),
+    "eps_init": ("keps_eps0", False, ("viscosity", "k-epsilon")),
+    "wall_roughness": ("keps_ks", False, ("viscosity", "k-epsilon")),
+    "k_min": ("keps_k_min", False, ("viscosity", "k-epsilon")),
+    "eps_min": ("keps_eps_min", False, ("viscosity", "k-epsilon")),
+}
 
 
 @dataclass(frozen=True)
@@ -57,6 +70,8 @@ class SPHParams:
     fluid: tuple[tuple[float, float, float, float], ...] = ()
     obstacles: tuple[tuple[tuple[float, float], ...], ...] = ()
     gauges: tuple[tuple[str, float], ...] = ()
+    # "open_boundary": BoundaryConfig; "model_params": {scheme parameter: value} of the
+    # MODEL_KEYS given in the scene (merged into the scheme's table by base_params)
     extra: dict[str, Any] = field(default_factory=dict)
 
     @property
@@ -155,13 +170,37 @@ def params_from_scene(scene: dict, check: bool = True) -> SPHParams:
             raise ValueError(f"gauges[{i}]: expected name and x") from e
     kw["gauges"] = tuple(gauges)
     from .open_boundary.config import config_from_table  # lazy: the package imports us
-    kw["extra"] = {"open_boundary": config_from_table(s)}
+    kw["extra"] = {"open_boundary": config_from_table(s), "model_params": model_params(s)}
     p = SPHParams(**kw)
     if check:
         errors = check_params(p)
         if errors:
             raise ValueError("; ".join(errors))
     return p
+
+
+def model_params(s: dict) -> dict[str, float]:
+    """The MODEL_KEYS an [sph] table sets, as {scheme parameter: value}."""
+    out: dict[str, float] = {}
+    for key, (param, integer, _) in MODEL_KEYS.items():
+        if key not in s:
+            continue
+        v = s[key]
+        if integer and (isinstance(v, bool) or not isinstance(v, int)):
+            raise ValueError(f"sph.{key}={v!r}: expected an integer")
+        out[param] = _num(s, key, 0.0, "sph")
+    return out
+
+
+def _model_key_errors(p: SPHParams) -> list[str]:
+    """A model key given while its model is not selected is an error, never ignored."""
+    given = (p.extra or {}).get("model_params", {})
+    e = []
+    for key, (param, _, (option, value)) in MODEL_KEYS.items():
+        if param in given and getattr(p, option) != value:
+            e.append(f"sph.{key} is read by sph.{option}={value!r} only (this scene has "
+                     f"sph.{option}={getattr(p, option)!r}): remove it or select that model")
+    return e
 
 
 def check_params(p: SPHParams) -> list[str]:
@@ -200,19 +239,16 @@ def check_params(p: SPHParams) -> list[str]:
         e.append(f"sph.density_tolerance={p.density_tolerance}: expected 0 < tol < 1")
     if p.sort_every < 1:
         e.append(f"sph.sort_every={p.sort_every}: must be >= 1")
-    from .scheme import VISCOSITY, WALLS, base_params, resolve
+    e.extend(_model_key_errors(p))
+    from .scheme import derive_params, model_entries, resolve
 
-    table_params: dict[str, Any] = base_params(p)
-    models = []
-    for key, table, value in (("sph.walls", WALLS, p.walls),
-                              ("sph.viscosity", VISCOSITY, p.viscosity)):
+    models = []  # the very models (and derive order) the scheme will use
+    for key, value, entry in model_entries(p):
         try:
-            models.append(resolve(table[value], key, value))
+            models.append(resolve(entry, key, value))
         except ValueError as err:
             e.append(str(err))
-    for model in models:
-        if model.derive is not None:
-            table_params.update(model.derive(table_params))
+    table_params: dict[str, Any] = derive_params(p, models)
     table_params.update(kernel=p.kernel, walls=p.walls, viscosity=p.viscosity, slip=p.slip)
     for model in models:
         if model.check is not None:

@@ -6,6 +6,10 @@ Tables (one entry per scene option, see ``units.py`` for the unit convention):
 * ``DELTA``      delta-SPH on/off by ``sph.delta > 0``
 * ``VISCOSITY``  ``sph.viscosity`` -> a Model (artificial, laminar, or the k-epsilon plug-in
                  from ``components/sph/turbulence`` exposing ``MODEL``)
+* ``WALL_VISCOSITY``  (``sph.walls``, ``sph.viscosity``) -> a Model that replaces the
+                 ``VISCOSITY`` entry under that wall model (USAW + laminar: the
+                 gamma-renormalised Laplacian with the no-slip wall shear, whose ``derive``
+                 also lowers the viscous time-step factor ``visc_dt_factor``)
 * ``WALLS``      ``sph.walls`` -> a Model (dummy particles here, USAW from ``components/
                  sph/usaw`` exposing ``MODEL``)
 
@@ -42,6 +46,14 @@ WALLS: dict[str, Model | str] = {
     "dummy": dummy_walls.MODEL,
     "usaw": "components.sph.usaw",
 }
+# the core's LAMINAR sum is not gamma-renormalised and its 0.125 h^2/nu step is unstable
+# next to USAW walls (docs/results/sph_usaw.md section 6c)
+WALL_VISCOSITY: dict[tuple[str, str], Model | str] = {
+    ("usaw", "laminar"): "components.sph.usaw.laminar",
+}
+# explicit viscous limit dt <= visc_dt_factor h^2 / nu (Morris et al. 1997); a model's
+# derive may lower it (never raise it)
+VISC_DT_FACTOR = 0.125
 CORE_INTEGRATED = (("u", "au"), ("w", "aw"), ("rho", "drho"))
 # forces-stage unit sets replaced by one fused loop -> (fused unit, its parameter values)
 FUSIONS = {
@@ -70,19 +82,38 @@ def resolve(entry: Model | str, key: str, value: str) -> Model:
     return model
 
 
+def model_entries(p) -> list[tuple[str, str, Model | str]]:
+    """(scene key, value, table entry) of the plug-in models of a parameter set."""
+    visc = WALL_VISCOSITY.get((p.walls, p.viscosity), VISCOSITY[p.viscosity])
+    return [("sph.walls", p.walls, WALLS[p.walls]),
+            ("sph.viscosity", p.viscosity, visc),
+            ("sph.delta", str(p.delta), DELTA[p.delta > 0])]
+
+
 def models_for(p) -> list[Model]:
-    return [resolve(WALLS[p.walls], "sph.walls", p.walls),
-            resolve(VISCOSITY[p.viscosity], "sph.viscosity", p.viscosity),
-            DELTA[p.delta > 0]]
+    return [resolve(entry, key, value) for key, value, entry in model_entries(p)]
 
 
 def base_params(p) -> dict[str, float]:
+    """The core's parameter table, plus the model keys of the scene (``extra["model_params"]``,
+    already renamed to the parameter names the models' ``derive`` hooks read)."""
     d = {"rho0": p.rho0, "c0": p.c0, "h": p.h, "dr": p.dr, "g": p.g,
          "gx": p.body_force[0], "gz": -p.g + p.body_force[1], "alpha": p.alpha, "nu": p.nu,
          "delta": p.delta, "delta_hydro": 1.0 if p.delta_hydrostatic else 0.0,
-         "noslip": 1.0 if p.slip == "no-slip" else 0.0, "cfl": p.cfl}
+         "noslip": 1.0 if p.slip == "no-slip" else 0.0, "cfl": p.cfl,
+         "visc_dt_factor": VISC_DT_FACTOR}
     d.update(eos.derive(d))
+    d.update((p.extra or {}).get("model_params", {}))
     return d
+
+
+def derive_params(p, models: list[Model]) -> dict[str, float]:
+    """``base_params`` updated by every model's ``derive``, in model order."""
+    params = base_params(p)
+    for m in models:
+        if m.derive is not None:
+            params.update(m.derive(params))
+    return params
 
 
 @njit(cache=True, parallel=True, nogil=True)
@@ -100,10 +131,7 @@ class Scheme:
         self.search = search
         self.halo = halo
         self.models = models_for(p)
-        self.params: dict[str, float] = base_params(p)
-        for m in self.models:
-            if m.derive is not None:
-                self.params.update(m.derive(self.params))
+        self.params: dict[str, float] = derive_params(p, self.models)
         self.stages: dict[str, list[Unit]] = {s: list(CORE.get(s, ())) for s in STAGES}
         for m in self.models:
             for s, units in m.units.items():

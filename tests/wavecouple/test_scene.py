@@ -76,6 +76,12 @@ def _break(rule_index: int) -> dict:
                                        {"name": "p", "x": 2.0, "z": -0.2}]),
         16: lambda d: d.update(probes=[{"name": "p", "x": -1.0, "z": -0.2}]),
     }
+    # 17..: a USAW or k-epsilon key while the base scene has dummy walls, artificial viscosity
+    model_keys = {"usaw_max_segments": 16, "usaw_wall_dmin": 0.3, "usaw_continuity_wall": 1.0,
+                  "k_init": 1e-5, "eps_init": 1e-6, "wall_roughness": 1e-3, "k_min": 1e-10,
+                  "eps_min": 1e-12}
+    for i, (key, value) in enumerate(model_keys.items(), start=17):
+        edits[i] = lambda d, key=key, value=value: d["sph"].update({key: value})
     edit = edits[rule_index]
     if edit is None:
         pytest.skip("no scene can break this rule with the options that exist today")
@@ -141,3 +147,27 @@ def test_feedback_keys_reach_the_coupler_and_bad_values_are_named() -> None:
     assert "coupling.feedback_detrend = -1.0: Input should be greater than or equal to 0" in text
     with pytest.raises(ValueError, match="coupling.feedback = 'dirichlet': expected one of"):
         Feedback(kind="dirichlet")
+
+
+def test_model_keys_pass_with_their_model_and_bounds_are_named() -> None:
+    usaw = {"walls": "usaw", "usaw_max_segments": 16, "usaw_wall_dmin": 0.3,
+            "usaw_continuity_wall": 1.0}
+    keps = {"viscosity": "k-epsilon", "k_init": 1e-5, "eps_init": 1e-6,
+            "wall_roughness": 1e-3, "k_min": 1e-10, "eps_min": 1e-12}
+    scene = parse({**COUPLED, "sph": {**COUPLED["sph"], **usaw, **keps}})
+    assert scene_rules.validate(scene, components=False) == []
+    assert scene.resolved()["sph"]["usaw_continuity_wall"] == 1.0
+    keys_only = {k: v for k, v in keps.items() if k != "viscosity"}
+    problems = scene_rules.validate(parse({**COUPLED, "sph": {**COUPLED["sph"], **keys_only}}),
+                                    components=False)
+    assert any(p.startswith("sph.k_init / sph.viscosity: sph.k_init sets the k-epsilon")
+               for p in problems), problems
+    with pytest.raises(SceneError) as e:
+        parse({**COUPLED, "sph": {**COUPLED["sph"], "walls": "usaw",
+                                  "usaw_continuity_wall": 3.0, "usaw_max_segments": 2.5,
+                                  "k_init": 0.0, "wall_roughness": -1.0}})
+    text = str(e.value)
+    assert "sph.usaw_continuity_wall = 3.0: Input should be less than or equal to 2" in text
+    assert "sph.usaw_max_segments = 2.5" in text
+    assert "sph.k_init = 0.0: Input should be greater than 0" in text
+    assert "sph.wall_roughness = -1.0: Input should be greater than or equal to 0" in text

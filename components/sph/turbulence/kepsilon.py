@@ -17,7 +17,8 @@ Discretisation (gamma operators of eq. 5; a fluid particle, b neighbours, s segm
 * Laplacians in Morris form (1/gamma_a) sum_b m_b (mu_a + mu_b)/(rho_a rho_b) F_ab A_ab
   (F_ab = x_ab . grad W_ab / r^2), with the wall fluxes (eq. 6) -(1/gamma_a) sum_s gw_as
   (Q_a + Q_s)/rho_a, Q_a = Q_s the wall-law flux at the particle's distance d_as:
-  momentum Q = rho u*^2 e_t (wall shear stress), k: Q = 0, eps: Q = mu_eps d eps/dn with
+  momentum Q = rho u*^2 e_t (wall shear stress, weighted by ``keps_wall_shear``: 1 here,
+  0 for free-slip walls under usaw/laminar.py), k: Q = 0, eps: Q = mu_eps d eps/dn with
   eps = u*^3 / (kappa d) (so the wall is a source of eps, as in the log layer).
 
 Units: ``state`` KEPS_STATE (nu_t, p += 2/3 rho k after the EOS); ``forces`` KEPS_RATES
@@ -156,7 +157,8 @@ def keps_rates(n, nbr_start, nbr_j, wij, fij, kind, x, z, u, w, m, rho, k, eps, 
 @njit(cache=True, parallel=True, nogil=True)
 def keps_viscous(n, nbr_start, nbr_j, wij, fij, kind, x, z, u, w, m, rho, nu_t, gamma,
                  usaw_pair_seg, usaw_pair_gw, usaw_pair_dist, usaw_pair_count, usaw_snx,
-                 usaw_snz, au, aw, nu, dr, usaw_dmin, kappa, keps_B, keps_ks, keps_B_rough):
+                 usaw_snz, au, aw, nu, dr, usaw_dmin, kappa, keps_B, keps_ks, keps_B_rough,
+                 keps_wall_shear):
     dmin = usaw_dmin * dr
     for a in prange(n):
         if kind[a] == 1:
@@ -180,7 +182,7 @@ def keps_viscous(n, nbr_start, nbr_j, wij, fij, kind, x, z, u, w, m, rho, nu_t, 
             d = max(usaw_pair_dist[a, q], dmin)
             us, _, tx, tz, _ = _wall_pair(u[a], w[a], usaw_snx[s], usaw_snz[s], d, nu, kappa,
                                           keps_B, keps_ks, keps_B_rough)
-            c = 2.0 * usaw_pair_gw[a, q] * us * us
+            c = 2.0 * keps_wall_shear * usaw_pair_gw[a, q] * us * us
             fx += c * tx
             fz += c * tz
         ig = 1.0 / gamma[a]
@@ -227,7 +229,8 @@ KEPS_RATES = Unit("keps_rates", keps_rates, phase="pair",
                   integrates=(("k", "dk"), ("eps", "deps")), doc=__doc__)
 KEPS_VISC = Unit("keps_viscous", keps_viscous, phase="pair",
                  reads=("kind", "x", "z", "u", "w", "m", "rho", "nu_t", *_PAIRS),
-                 writes=("au", "aw"), params=("nu", "dr", "usaw_dmin", *_WALL_LAW), doc=__doc__)
+                 writes=("au", "aw"), params=("nu", "dr", "usaw_dmin", *_WALL_LAW,
+                                              "keps_wall_shear"), doc=__doc__)
 KEPS_CLIP = Unit("keps_clip", keps_clip, phase="particle",
                  reads=("kind",), writes=("k", "eps", "k_h", "eps_h", "keps_stats"),
                  params=("keps_k_min", "keps_eps_min"), doc=__doc__)
@@ -236,6 +239,7 @@ KEPS_CLIP = Unit("keps_clip", keps_clip, phase="particle",
 def derive(params: Mapping[str, float]) -> dict[str, float]:
     out = {k: float(params.get(k, v)) for k, v in {**CONSTANTS, **DEFAULTS}.items()}
     out["usaw_laminar_wall"] = 0.0  # the wall function replaces the laminar wall shear
+    out["keps_wall_shear"] = 1.0  # weight of the wall-law shear in KEPS_VISC
     return out
 
 
@@ -248,6 +252,8 @@ def check(params: Mapping[str, float]) -> list[str]:
         e.append("sph.k_init and sph.eps_init must be > 0")
     if params.get("keps_ks", 0.0) < 0:
         e.append("sph.wall_roughness must be >= 0 (m)")
+    if params.get("keps_k_min", 1.0) <= 0 or params.get("keps_eps_min", 1.0) <= 0:
+        e.append("sph.k_min and sph.eps_min (positivity floors) must be > 0")
     return e
 
 

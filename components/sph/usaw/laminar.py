@@ -7,14 +7,16 @@ This is the k-epsilon viscous unit (turbulence/kepsilon.py) with nu_T = 0: its w
 function is the linear (no-slip) law in the viscous sublayer and the log law beyond
 y+ = 11.06, so it is the laminar no-slip wall shear wherever the flow is laminar.
 
-Two things the core must do to use it (hooks, see docs/results/sph_usaw.md):
-* select ``MODEL`` for ``sph.viscosity = "laminar"`` when ``sph.walls = "usaw"`` (the
-  core's LAMINAR sum is not gamma-renormalised, and the USAW wall flux next to an
-  unrenormalised sum is inaccurate);
-* bound the viscous time step by ``VISCOUS_DT_FACTOR h^2 / nu`` instead of 0.125:
-  the wall flux adds ~2 |grad gamma| nu / (gamma d) to the first row's damping rate, and
-  with 0.125 the explicit kick-drift-kick goes unstable next to USAW walls (a first-row
-  checkerboard in the Poiseuille case).
+The core selects ``MODEL`` for ``sph.viscosity = "laminar"`` when ``sph.walls = "usaw"``
+(``scheme.WALL_VISCOSITY``; the core's LAMINAR sum is not gamma-renormalised, and the USAW
+wall flux next to an unrenormalised sum is inaccurate), and ``derive`` lowers the core's
+viscous time-step factor ``visc_dt_factor`` from 0.125 to ``VISCOUS_DT_FACTOR`` = 0.05:
+the wall flux adds ~2 |grad gamma| nu / (gamma d) to the first row's damping rate, and
+with 0.125 the explicit kick-drift-kick goes unstable next to USAW walls (a first-row
+checkerboard in the Poiseuille case, docs/results/sph_usaw.md section 6c).
+
+``sph.slip = "free-slip"`` drops the wall shear (``keps_wall_shear`` = 0): the Laplacian
+is then the renormalised particle sum alone (zero shear flux through the wall).
 """
 
 from __future__ import annotations
@@ -35,9 +37,12 @@ USAW_LAMINAR = dataclasses.replace(KEPS_VISC, name="usaw_laminar_viscosity",
 def derive(params: Mapping[str, float]) -> dict[str, float]:
     return {"kappa": float(params.get("kappa", KAPPA)),
             "keps_B": float(params.get("keps_B", B_SMOOTH)),
-            "keps_ks": float(params.get("keps_ks", 0.0)),
+            "keps_ks": 0.0,  # laminar: smooth walls (sph.wall_roughness is k-epsilon's key)
             "keps_B_rough": float(params.get("keps_B_rough", B_ROUGH)),
-            "usaw_laminar_wall": 0.0}  # this unit applies the wall shear itself
+            "keps_wall_shear": float(params.get("noslip", 1.0)),
+            "usaw_laminar_wall": 0.0,  # this unit applies the wall shear itself
+            "visc_dt_factor": min(float(params.get("visc_dt_factor", VISCOUS_DT_FACTOR)),
+                                  VISCOUS_DT_FACTOR)}
 
 
 MODEL = Model("laminar-usaw", units={"forces": (USAW_LAMINAR,)}, derive=derive)

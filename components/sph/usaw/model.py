@@ -85,6 +85,18 @@ def check(params: Mapping[str, float]) -> list[str]:
     if not 1.0 <= hr <= 2.0:
         e.append(f"sph.h_over_dr={hr:g}: USAW segments of length dr need 1 <= h/dr <= 2 "
                  "(pair lists hold at most usaw_max_segments segments)")
+    k = params.get("usaw_max_segments", DEFAULTS["usaw_max_segments"])
+    if k != int(k) or not 4 <= k <= 256:
+        e.append(f"sph.usaw_max_segments={k:g}: expected an integer 4 .. 256 (segments of "
+                 "length dr within 2h: ~8 h/dr + 4 at a corner)")
+    dmin = params.get("usaw_dmin", DEFAULTS["usaw_dmin"])
+    if not 0.0 < dmin <= 0.5:
+        e.append(f"sph.usaw_wall_dmin={dmin:g}: expected 0 < value <= 0.5 (dr; the first "
+                 "fluid row sits at dr/2 from the wall)")
+    c = params.get("usaw_cwall", DEFAULTS["usaw_cwall"])
+    if not 1.0 <= c <= 2.0:
+        e.append(f"sph.usaw_continuity_wall={c:g}: expected 1 (Ferrand's consistent form) .. "
+                 "2 (energy-balanced, the default)")
     return e
 
 

@@ -6,13 +6,13 @@ import math
 
 import numpy as np
 import pytest
+from test_usaw_operators import Lattice
 
 from components.sph.turbulence import kepsilon as ke
 from components.sph.turbulence.wall_function import YPLUS_C, friction_velocity
 from components.sph.units import call_unit
 from components.sph.usaw.operators import USAW_NOSLIP
 from components.sph.viscosity import LAMINAR
-from tests.components.sph.test_usaw_operators import Lattice
 
 KAPPA, B = 0.41, 5.2
 NU = 1e-6

@@ -1,7 +1,9 @@
 """Scene reading and rejection of invalid combinations (each with a message naming the key)."""
 
 import copy
+import re
 
+import numpy as np
 import pytest
 from sph_cases import tank_scene
 
@@ -86,3 +88,85 @@ def test_usaw_or_k_epsilon_plugins_resolve_or_say_why():
         msgs = check_scene(scene_with(**change))
         assert msgs == [] or any("plug-in" in m or "usaw" in m or "epsilon" in m
                                  for m in msgs), msgs
+
+
+MODEL_KEYS = {"usaw_max_segments": 24, "usaw_wall_dmin": 0.3, "usaw_continuity_wall": 1.0,
+              "k_init": 2e-5, "eps_init": 3e-6, "wall_roughness": 1e-4, "k_min": 1e-11,
+              "eps_min": 1e-13}
+
+
+def keps_scene(**sph):
+    return tank_scene(H=0.2, n_depth=10, width=0.4, h_over_dr=1.3, walls="usaw",
+                      viscosity="k-epsilon", **sph)
+
+
+def test_model_keys_reach_the_running_solver():
+    """Scene file -> schema -> rules -> SPHService.setup -> the scheme's parameter table."""
+    from components.sph.service import SPHService
+    from wavecouple import scene_rules
+    from wavecouple.scene import parse
+
+    data = keps_scene(**MODEL_KEYS)
+    data["scene"]["duration"] = 0.01
+    scene = parse(data)
+    assert scene_rules.validate(scene) == []
+    svc = SPHService()
+    svc.setup(scene.resolved())
+    s = svc.solver
+    q = s.scheme.params
+    assert (q["usaw_max_segments"], q["usaw_dmin"], q["usaw_cwall"]) == (24, 0.3, 1.0)
+    assert (q["keps_k0"], q["keps_eps0"], q["keps_ks"]) == (2e-5, 3e-6, 1e-4)
+    assert (q["keps_k_min"], q["keps_eps_min"]) == (1e-11, 1e-13)
+    assert s.scheme.arrays["usaw_pair_seg"].shape[1] == 24  # K columns of the pair arrays
+    st = s.store
+    fl = st.kind[:st.n] == 0
+    np.testing.assert_array_equal(st["k"][:st.n][fl], 2e-5)
+    np.testing.assert_array_equal(st["eps"][:st.n][fl], 3e-6)
+    svc.advance(5 * s.dt)
+    assert s.scheme.arrays["keps_stats"][2] > 0  # the k-epsilon units ran with them
+    # without the keys the models' own defaults apply (one place: the models' DEFAULTS)
+    d = params_from_scene(keps_scene())
+    assert d.extra["model_params"] == {}
+
+
+@pytest.mark.parametrize("change, key", [
+    ({"k_init": 1e-5}, "sph.k_init is read by sph.viscosity='k-epsilon' only"),
+    ({"wall_roughness": 1e-3, "walls": "usaw", "viscosity": "laminar", "nu": 1e-6},
+     "sph.wall_roughness is read by sph.viscosity='k-epsilon' only"),
+    ({"usaw_continuity_wall": 1.0}, "sph.usaw_continuity_wall is read by sph.walls='usaw'"),
+    ({"walls": "usaw", "usaw_continuity_wall": 3.0}, "sph.usaw_continuity_wall=3"),
+    ({"walls": "usaw", "usaw_wall_dmin": 0.0}, "sph.usaw_wall_dmin=0"),
+    ({"walls": "usaw", "usaw_max_segments": 2}, "sph.usaw_max_segments=2"),
+    ({"walls": "usaw", "viscosity": "k-epsilon", "k_min": 0.0}, "sph.k_min"),
+    ({"walls": "usaw", "h_over_dr": 2.2}, "sph.h_over_dr=2.2: USAW"),  # usaw.MODEL.check
+])
+def test_model_key_and_model_check_problems_are_listed(change, key):
+    msgs = check_scene(scene_with(**change))
+    assert any(key in m for m in msgs), msgs
+    with pytest.raises(ValueError, match=re.escape(key)):
+        params_from_scene(scene_with(**change))
+
+
+def test_model_key_type_is_named():
+    with pytest.raises(ValueError, match=r"sph.usaw_max_segments=24.5: expected an integer"):
+        params_from_scene(scene_with(walls="usaw", usaw_max_segments=24.5))
+
+
+def test_wavecouple_validate_lists_model_checks(tmp_path):
+    """`wavecouple validate` reaches usaw.MODEL.check (h/dr outside [1, 2])."""
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    from wavecouple.scene import to_toml
+
+    data = scene_with(walls="usaw", h_over_dr=2.2)
+    data["scene"]["duration"] = 1.0
+    path = tmp_path / "usaw.toml"
+    path.write_text(to_toml(data))
+    exe = Path(sys.executable).parent / "wavecouple"
+    r = subprocess.run([str(exe), "validate", str(path)], capture_output=True, text=True,
+                       timeout=300)
+    out = " ".join((r.stdout + r.stderr).split())
+    assert r.returncode == 2, out
+    assert "sph.h_over_dr=2.2: USAW segments of length dr need 1 <= h/dr <= 2" in out

@@ -1,22 +1,21 @@
-"""Laminar Poiseuille flow between USAW plates, with the two core hooks applied.
+"""Laminar Poiseuille flow between USAW plates, through the core as it is.
 
 The core's Poiseuille scene (body force, periodic, 20 particles across, h = 1.5 dr) with
-``walls = "usaw"``: ``sph.viscosity = "laminar"`` is routed to ``usaw.laminar.MODEL``
-(gamma-renormalised Morris operator + wall shear) and the viscous time step is bounded
-by ``VISCOUS_DT_FACTOR h^2/nu``, both through pytest's monkeypatch (reverted after the
-test) because they are core hooks not yet in the core. Oracle: the Morris et al. (1997)
-start-up series; tolerance 2 % of u_max (issue 7).
+``walls = "usaw"``: the scheme routes ``sph.viscosity = "laminar"`` to
+``usaw.laminar.MODEL`` (gamma-renormalised Morris operator + wall shear,
+``scheme.WALL_VISCOSITY``) and that model's ``derive`` bounds the viscous time step by
+``VISCOUS_DT_FACTOR h^2/nu`` (``visc_dt_factor``). Oracle: the Morris et al. (1997)
+start-up series; tolerance 2 % of u_max (issue 7). With free-slip walls the wall shear
+is off and the body force accelerates the whole channel uniformly (u = F t).
 """
 
 from __future__ import annotations
 
 import math
 
-import numba
 import numpy as np
 import pytest
 
-from components.sph import integrator, scheme
 from components.sph.params import params_from_scene
 from components.sph.solver import Solver
 from components.sph.usaw import laminar
@@ -25,7 +24,7 @@ H, NU, F = 1e-3, 1e-6, 1e-4
 UMAX = F * H * H / (8 * NU)
 
 
-def scene(n_across: int = 20) -> dict:
+def scene(n_across: int = 20, **sph) -> dict:
     dr = H / n_across
     Lx, ext = 10 * dr, 10 * dr
     return {"scene": {"g": 0.0}, "bathymetry": {"points": [[-1.0, 0.0], [1.0, 0.0]]},
@@ -34,7 +33,7 @@ def scene(n_across: int = 20) -> dict:
             "sph": {"x0": 0.0, "x1": Lx, "dr": dr, "c0": 100 * UMAX, "z1": 2 * H,
                     "left": "periodic", "right": "periodic", "walls": "usaw",
                     "viscosity": "laminar", "nu": NU, "body_force": [F, 0.0],
-                    "h_over_dr": 1.5, "fluid": [{"box": [0.0, 0.0, Lx, H]}]}}
+                    "h_over_dr": 1.5, "fluid": [{"box": [0.0, 0.0, Lx, H]}], **sph}}
 
 
 def analytic(z: np.ndarray, t: float, nterm: int = 60) -> np.ndarray:
@@ -46,23 +45,33 @@ def analytic(z: np.ndarray, t: float, nterm: int = 60) -> np.ndarray:
     return u
 
 
-@pytest.fixture
-def hooks(monkeypatch):
-    monkeypatch.setitem(scheme.VISCOSITY, "laminar", laminar.MODEL)
-    orig = integrator.KickDriftKick.next_dt
+def test_scheme_routes_laminar_to_the_usaw_operator() -> None:
+    s = Solver(params_from_scene(scene()))
+    names = [u.name for u in s.scheme.stages["forces"]]
+    assert "usaw_laminar_viscosity" in names and "laminar_viscosity" not in names
+    assert s.scheme.params["visc_dt_factor"] == laminar.VISCOUS_DT_FACTOR
+    assert s.scheme.params["keps_wall_shear"] == 1.0
+    assert s.scheme.params["usaw_laminar_wall"] == 0.0  # the wall shear is applied once
+    h = s.p.h
+    assert s.integ.limits["viscous"] == pytest.approx(0.05 * h * h / NU)
+    assert s.dt <= 0.05 * h * h / NU * (1 + 1e-12)
 
-    def next_dt(self):
-        return min(orig(self), laminar.VISCOUS_DT_FACTOR * self.p["h"] ** 2 / self.p["nu"])
 
-    monkeypatch.setattr(integrator.KickDriftKick, "next_dt", next_dt)
-    threads = numba.get_num_threads()
-    numba.set_num_threads(1)
-    yield
-    numba.set_num_threads(threads)
+def test_free_slip_usaw_laminar_has_no_wall_shear() -> None:
+    """No shear at either plate: the body force accelerates every particle, u = F t."""
+    s = Solver(params_from_scene(scene(slip="free-slip")))
+    assert s.scheme.params["keps_wall_shear"] == 0.0
+    t_end = 0.01
+    s.advance(t_end)
+    st = s.store
+    n = st.n_owned
+    fl = st.kind[:n] == 0
+    u = st["u"][:n][fl]
+    assert np.abs(u - F * t_end).max() < 0.02 * F * t_end, (u.min(), u.max(), F * t_end)
 
 
 @pytest.mark.parametrize("t_end", [0.05, 0.3])
-def test_usaw_poiseuille_profile(hooks, t_end: float) -> None:
+def test_usaw_poiseuille_profile(t_end: float) -> None:
     s = Solver(params_from_scene(scene()))
     s.advance(t_end)
     st = s.store
