@@ -3,7 +3,8 @@
 Interpolation at a point r uses the current cell lists (built at the current positions by
 the last step): the Shepard ratio  f(r) = sum_j V_j f_j W(r - r_j) / sum_j V_j W(r - r_j)
 (V_j = m_j / rho_j), and the fluid fraction c(r) = sum_j V_j W(r - r_j) over fluid and
-buffer particles (c = 1 inside the water, 1/2 on the free surface).
+buffer particles (c = 1 inside the water, 1/2 on the free surface); both sums come from
+``point_sums.kernel_moments``.
 
 * free surface at abscissa x: the highest z where c crosses 1/2 on a column of samples
   (spacing dr/4) from the bed up; elevation eta = z_surface (still water at z = 0); a dry
@@ -20,43 +21,19 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, prange
 
-from .kernel import w_of_r
+from .point_sums import kernel_moments
 
 
 @njit(cache=True, parallel=True, nogil=True)
-def interpolate_points(px, pz, x0, z0, cs, ncx, ncz, cell_start, order, kind, x, z, m, rho,
-                       f, include_walls, h, out_f, out_c):
-    rc2 = cs * cs
+def interpolate_points(px, pz, grid, cell_start, order, kind, x, z, m, rho, f, include_walls,
+                       h, out_f, out_c):
+    """Shepard ratio of ``f`` (out_f, NaN without neighbours) and the kernel sum out_c over
+    fluid and buffer particles, plus the walls when ``include_walls``."""
     for q in prange(px.size):
-        cx = int((px[q] - x0) / cs)
-        cz = int((pz[q] - z0) / cs)
-        sw = 0.0
-        sf = 0.0
-        sc = 0.0
-        for dz in range(-1, 2):
-            jz = cz + dz
-            if jz < 0 or jz >= ncz:
-                continue
-            for dx in range(-1, 2):
-                jx = cx + dx
-                if jx < 0 or jx >= ncx:
-                    continue
-                kk = jx + ncx * jz
-                for s in range(cell_start[kk], cell_start[kk + 1]):
-                    j = order[s]
-                    ddx = px[q] - x[j]
-                    ddz = pz[q] - z[j]
-                    r2 = ddx * ddx + ddz * ddz
-                    if r2 >= rc2:
-                        continue
-                    wk = w_of_r(np.sqrt(r2), h) * m[j] / rho[j]
-                    if kind[j] != 1:
-                        sc += wk
-                    elif include_walls == 0:
-                        continue
-                    sw += wk
-                    sf += wk * f[j]
-        out_c[q] = sc
+        sw, _, _, _, _, _, sf, _, _, _, _, _, _ = kernel_moments(
+            px[q], pz[q], grid, cell_start, order, kind, x, z, m, rho, f, f, f, 0, 2,
+            include_walls, 0, h)
+        out_c[q] = sw
         out_f[q] = sf / sw if sw > 0.0 else np.nan
 
 
@@ -73,8 +50,8 @@ class Probe:
         pz = np.ascontiguousarray(pz, dtype=np.float64)
         of = np.empty(px.size)
         oc = np.empty(px.size)
-        x0, z0, cs, ncx, ncz, cell_start, order = s.search.grid_arrays()
-        interpolate_points(px, pz, x0, z0, cs, ncx, ncz, cell_start, order, st.kind, st["x"],
+        se = s.search
+        interpolate_points(px, pz, se.grid_params, se.cell_start, se.order, st.kind, st["x"],
                            st["z"], st["m"], st["rho"], st[field], 1 if walls else 0, s.p.h,
                            of, oc)
         return of, oc

@@ -31,7 +31,7 @@ from numba import njit, prange
 
 from .eos import density_of
 from .geometry import nearest_on_segments
-from .kernel import w_of_r
+from .point_sums import kernel_moments
 from .units import Model, Unit
 
 
@@ -42,42 +42,8 @@ def mirror_velocity(px, pz, grid, cell_start, order, kind, x, z, m, rho, u, w, h
     Returns (ok, u, w); falls back to the Shepard value when the 3 x 3 moment matrix is
     ill-conditioned (few fluid neighbours), ok = False without fluid at all.
     """
-    x0, z0, cs, ncx, ncz = grid[0], grid[1], grid[2], int(grid[3]), int(grid[4])
-    cx = int((px - x0) / cs)
-    cz = int((pz - z0) / cs)
-    rc2 = cs * cs
-    a00 = a01 = a02 = a11 = a12 = a22 = 0.0
-    bu0 = bu1 = bu2 = bw0 = bw1 = bw2 = 0.0
-    for dz in range(-1, 2):
-        jz = cz + dz
-        if jz < 0 or jz >= ncz:
-            continue
-        for dx in range(-1, 2):
-            jx = cx + dx
-            if jx < 0 or jx >= ncx:
-                continue
-            kk = jx + ncx * jz
-            for s in range(cell_start[kk], cell_start[kk + 1]):
-                j = order[s]
-                if kind[j] == 1:
-                    continue
-                ex = x[j] - px
-                ez = z[j] - pz
-                r2 = ex * ex + ez * ez
-                if r2 < rc2:
-                    wk = w_of_r(np.sqrt(r2), h) * m[j] / rho[j]
-                    a00 += wk
-                    a01 += wk * ex
-                    a02 += wk * ez
-                    a11 += wk * ex * ex
-                    a12 += wk * ex * ez
-                    a22 += wk * ez * ez
-                    bu0 += wk * u[j]
-                    bu1 += wk * u[j] * ex
-                    bu2 += wk * u[j] * ez
-                    bw0 += wk * w[j]
-                    bw1 += wk * w[j] * ex
-                    bw2 += wk * w[j] * ez
+    a00, a01, a02, a11, a12, a22, bu0, bu1, bu2, bw0, bw1, bw2, _ = kernel_moments(
+        px, pz, grid, cell_start, order, kind, x, z, m, rho, u, w, u, 0, 2, 0, 1, h)
     if a00 <= 0.0:
         return False, 0.0, 0.0
     # cofactors of the symmetric 3x3 matrix; first row of the inverse

@@ -18,7 +18,7 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from ..kernel import w_of_r
+from ..point_sums import kernel_moments
 
 DELETE, TO_BUFFER, TO_FLUID, OUTER, SURFACE, THIN = 1, 2, 4, 8, 16, 32
 # stats slots (per zone, per step, summed into the window by the caller)
@@ -44,33 +44,9 @@ def bed_at(xv, bed_x, bed_z):
 @njit(cache=True, inline="always")
 def shepard(px, pz, grid, cell_start, order, kind, x, z, m, rho, f, kind_min, kind_max, h):
     """(sum V W f, sum V W) over particles with kind_min <= kind <= kind_max, kind != 1."""
-    x0, z0, cs, ncx, ncz = grid[0], grid[1], grid[2], int(grid[3]), int(grid[4])
-    cx = int(math.floor((px - x0) / cs))
-    cz = int(math.floor((pz - z0) / cs))
-    rc2 = cs * cs
-    sf = 0.0
-    sw = 0.0
-    for dz in range(-1, 2):
-        jz = cz + dz
-        if jz < 0 or jz >= ncz:
-            continue
-        for dx in range(-1, 2):
-            jx = cx + dx
-            if jx < 0 or jx >= ncx:
-                continue
-            kk = jx + ncx * jz
-            for s in range(cell_start[kk], cell_start[kk + 1]):
-                j = order[s]
-                kj = kind[j]
-                if kj == 1 or kj < kind_min or kj > kind_max:
-                    continue
-                ex = x[j] - px
-                ez = z[j] - pz
-                r2 = ex * ex + ez * ez
-                if r2 < rc2:
-                    wk = w_of_r(math.sqrt(r2), h) * m[j] / rho[j]
-                    sw += wk
-                    sf += wk * f[j]
+    sw, _, _, _, _, _, sf, _, _, _, _, _, _ = kernel_moments(
+        px, pz, grid, cell_start, order, kind, x, z, m, rho, f, f, f, kind_min, kind_max, 0, 0,
+        h)
     return sf, sw
 
 
@@ -102,7 +78,9 @@ def buffer_state(n, kind, x, z, m, rho, p, u, w, grid, cell_start, order, x_in, 
         xm = 2.0 * x_in - x[i]
         ph, rh = hydrostatic(z[i], level, rho0, B, xi, g)
         if density_mode == 1 or passive:
-            sp, sw = shepard(xm, z[i], grid, cell_start, order, kind, x, z, m, rho, p, 0, 0, h)
+            # fluid sums of 1, p, u, w at the mirror point in one pass over the cells
+            sw, _, _, _, _, _, sp, _, _, su, _, _, sv = kernel_moments(
+                xm, z[i], grid, cell_start, order, kind, x, z, m, rho, p, u, w, 0, 0, 0, 0, h)
             ok = sw > 0.3
             if density_mode == 1 and ok:
                 ph = sp / sw
@@ -111,10 +89,6 @@ def buffer_state(n, kind, x, z, m, rho, p, u, w, grid, cell_start, order, x_in, 
                     q = 1e-12
                 rh = rho0 * q ** (1.0 / xi)
             if passive and ok:
-                su, _ = shepard(xm, z[i], grid, cell_start, order, kind, x, z, m, rho, u, 0, 0,
-                                h)
-                sv, _ = shepard(xm, z[i], grid, cell_start, order, kind, x, z, m, rho, w, 0, 0,
-                                h)
                 u[i] = su / sw
                 w[i] = sv / sw
         p[i] = ph
