@@ -73,8 +73,9 @@ Assembling (scheme tables)
     derived scalar parameters, and ``check(params) -> list[str]`` listing violations
     (``params`` is the scheme parameter table after every ``derive``, plus the strings
     ``kernel walls viscosity slip``; messages name the scene key).
-    A viscous time-step limit uses ``params["nu"]`` plus the maximum of the particle
-    field ``nu_t`` when a unit declares it.
+    A viscous time-step limit ``params["visc_dt_factor"] h^2 / nu`` uses ``params["nu"]``
+    plus the maximum of the particle field ``nu_t`` when a unit declares it; a model whose
+    operator needs a smaller step lowers ``visc_dt_factor`` (0.125) in its ``derive``.
 
 Testing
     Each unit is tested alone against an oracle by calling its kernel on small arrays
