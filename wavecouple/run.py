@@ -73,7 +73,6 @@ def coupling_settings(scene: Scene) -> CouplingSettings:
                             g=scene.scene.g, tolerance=c.tolerance,
                             max_iterations=c.max_iterations, relaxation=c.relaxation,
                             pipeline=c.pipeline, feedback=c.feedback,
-                            feedback_time=c.feedback_time,
                             feedback_detrend=c.feedback_detrend,
                             snapshot_every=scene.output.every,
                             checkpoint_every=c.checkpoint_every, wave_gauges=tuple(wave),

@@ -173,9 +173,6 @@ class Coupling(_T):
         "characteristic", description="two-way/implicit: what the wave model's coupled end "
         "takes from SPH: the incoming characteristic of its state (absorbing-generating end) "
         "or the state itself as Dirichlet eta and u_alpha (components/coupler/feedback.py)")
-    feedback_time: Literal["hold", "linear"] = Field(
-        "hold", description="two-way/implicit: SPH's samples over a window: the last one "
-        "held, or (implicit only) the line through the last two")
     feedback_detrend: float = Field(
         0.0, ge=0, description="two-way/implicit: time constant (s) of the low-pass mean of "
         "SPH's returned state removed before feedback (SPH's mean-level drift); 0: keep it")

@@ -116,12 +116,6 @@ RULES: tuple[Rule, ...] = (
          lambda s: any(not a.startswith(("tcp://", "ipc://", "inproc://", "@"))
                        for a in s.coupling.connect.values()),
          "coupling.connect addresses are tcp://HOST:PORT, ipc:///PATH or @NAME (broker)"),
-    Rule(("coupling.feedback_time", "coupling.mode"),
-         lambda s: s.coupling.feedback_time == "linear" and s.coupling.mode == "two-way",
-         "two-way feeds back an echo: SPH's interface state is mostly the buffer state the "
-         "wave model imposed, so extrapolating it closes a loop with a growing mode (x_n+1 = "
-         "x_n + 1.5 (x_n - x_n-1); seed case A blew up within 0.4 s): use feedback_time = "
-         "'hold' (or implicit coupling, where 'linear' interpolates)"),
     Rule(("coupling.feedback_detrend", "waves.period"),
          lambda s: 0 < s.coupling.feedback_detrend and s.waves.period is not None
          and s.coupling.feedback_detrend < s.waves.period,

@@ -11,15 +11,13 @@ Modes
 - ``one-way`` (the paper): wave -> SPH only. With ``pipeline`` the wave model advances
   window n+1 while SPH works on window n (the two services run concurrently).
 - ``two-way``: explicit staggered feedback: the wave model's coupled end is driven over
-  window n by SPH's interface states of the windows before (held: first order in dt, or
-  extrapolated linearly from the last two).
+  window n by SPH's interface state of window n-1 (held: first order in dt).
 - ``implicit``: per window, fixed-point iterations on the interface state (eta, u_alpha)
   with Aitken relaxation; both models are restored to the window start between
   iterations; stops when the residual is below ``tolerance`` (relative to the depth and
   sqrt(g h)) or after ``max_iterations`` (then the window is accepted and counted).
-How the state is fed back (Dirichlet state or incoming characteristic, held or linear in
-time, with or without SPH's mean-level drift) is feedback.py's business, the same for
-two-way and implicit.
+How the state is fed back (Dirichlet state or incoming characteristic, with or without
+SPH's mean-level drift) is feedback.py's business, the same for two-way and implicit.
 - ``none``: one model alone, advanced window by window.
 The coupler touches the models only through their client stubs.
 """
@@ -55,7 +53,6 @@ class CouplingSettings:
     relaxation: float = 0.5
     pipeline: bool = True
     feedback: str = "characteristic"  # BoundaryState.kind: characteristic | state
-    feedback_time: str = "hold"      # hold | linear
     feedback_detrend: float = 0.0    # s, low-pass time constant of the removed mean (0: off)
     snapshot_every: float = 0.1      # s between field/particle snapshots
     checkpoint_every: int = 0        # windows between checkpoints (0: never)
@@ -123,8 +120,7 @@ class Coupler:
         self.grid = None
         self._prev_profile: Any = None
         self._held: tuple[float, float] | None = None     # last SPH interface state (raw)
-        self.feedback = Feedback(settings.feedback, settings.feedback_time,
-                                 settings.feedback_detrend, settings.window)
+        self.feedback = Feedback(settings.feedback, settings.feedback_detrend, settings.window)
         self._ahead: Future | None = None
         self.totals = {"bsq_wall_s": 0.0, "sph_wall_s": 0.0, "coupler_wall_s": 0.0,
                        "bsq_compute_s": 0.0, "sph_compute_s": 0.0,
@@ -288,7 +284,7 @@ class Coupler:
                 self.wave.restore(wave_ck)
                 self.sph.restore(sph_ck)
                 w.wall["bsq"], w.wall["sph"] = w.wall.get("bsq", 0.0), w.wall.get("sph", 0.0)
-            wv = self._wave_window(w.n, self.feedback.boundary(t0, t1, (tc, *x)))
+            wv = self._wave_window(w.n, self.feedback.boundary(t0, t1, (float(x[0]), float(x[1]))))
             self._take_wave(w, wv)
             self._take_sph(w, *self._sph_window(t0, t1, self._prev_profile, wv["profile"]))
             fx = np.array(self._interface())

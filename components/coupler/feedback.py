@@ -2,24 +2,26 @@
 
 SPH returns, per window, its interface state (eta, u_alpha) averaged over the window and
 centred on the window's middle. This module turns those samples into the BoundaryState the
-wave model gets for a window. Three independent choices (scene keys under [coupling]):
+wave model gets for a window: the last sample, held over the window (in two-way, the wave
+model's record of eta_in reaches a window's end with the sample centred 1.5 windows
+earlier). Two choices (scene keys under [coupling]):
 
 - ``feedback`` (BoundaryState.kind): ``"state"`` imposes (eta, u_alpha) as Dirichlet values
   (over-determines the hyperbolic end: whatever of the wave model's outgoing wave SPH does
   not match is reflected); ``"characteristic"`` lets the wave model impose only the
   incoming characteristic of SPH's state, its own outgoing wave leaving through the
   radiation condition (components/boussinesq/ends.py derives it).
-- ``feedback_time``: ``"hold"`` keeps the last sample over the window (first order: the data
-  lag the window by one and a half windows in two-way); ``"linear"`` uses the line through
-  the last two samples at their centre times, evaluated at the window's ends (two-way:
-  extrapolated 0.5 and 1.5 windows ahead; implicit: through the previous window's sample
-  and the current iterate).
 - ``feedback_detrend`` (s, 0 = off): remove SPH's slow mean-level drift (the open boundary
   loses or gains mass, which is not physics the wave model should inherit) by subtracting
   a low-pass mean of the samples: two cascaded exponential running means of time constant
   tau each (a second-order low-pass; it passes 1/(1 + (omega tau)^2) of a wave of angular
   frequency omega, 0.4 % at T = 1.2 s, tau = 3 s, and lags a linear drift by 2 tau). The
   filter starts at the first sample, so SPH's still-water measuring offset goes too.
+Not done: predicting the sample linearly from the last two. SPH's interface state is mostly
+an echo of the buffer state the wave model imposed, and the prediction amplifies that loop
+at high frequencies (a gain of 1 + 2s at the Nyquist frequency for a prediction s windows
+ahead): on seed case A with the characteristic end it diverged within 0.5 s, predicted
+to the window's end (s = 1.5) and to its centre (s = 1) alike; held, it is stable.
 The coupler itself computes no physics: the characteristic split needs the wave model's
 dispersion, so it happens in the wave model.
 """
@@ -33,13 +35,11 @@ import numpy as np
 from interfaces.wave_model import BoundaryState
 
 FEEDBACK_KINDS = ("state", "characteristic")
-FEEDBACK_TIMES = ("hold", "linear")
 
 
 @dataclass
 class Feedback:
-    kind: str = "state"
-    time: str = "hold"
+    kind: str = "characteristic"
     detrend: float = 0.0             # s, time constant of each low-pass stage (0: off)
     window: float = 0.02             # s, the exchange window (one sample per window)
     side: str = "right"
@@ -50,9 +50,6 @@ class Feedback:
         if self.kind not in FEEDBACK_KINDS:
             raise ValueError(f"coupling.feedback = {self.kind!r}: expected one of "
                              f"{', '.join(FEEDBACK_KINDS)}")
-        if self.time not in FEEDBACK_TIMES:
-            raise ValueError(f"coupling.feedback_time = {self.time!r}: expected one of "
-                             f"{', '.join(FEEDBACK_TIMES)}")
         if not self.detrend >= 0:
             raise ValueError(f"coupling.feedback_detrend = {self.detrend!r}: expected a time "
                              "constant >= 0 s (0: keep the mean)")
@@ -84,24 +81,19 @@ class Feedback:
 
     # -- what the wave model gets ------------------------------------------------------
     def boundary(self, t0: float, t1: float,
-                 candidate: tuple[float, float, float] | None = None) -> BoundaryState | None:
-        """The BoundaryState for the window [t0, t1] from the accepted samples, and (implicit)
-        the current iterate ``candidate`` = (t, eta, u) of this window; None before any."""
-        pts = list(self.samples)
+                 candidate: tuple[float, float] | None = None) -> BoundaryState | None:
+        """The BoundaryState for the window [t0, t1]: the last accepted sample held, or
+        (implicit) the current iterate ``candidate`` = (eta, u) of this window; None before
+        any."""
         if candidate is not None:
-            tc, e, u = candidate
-            pts.append((float(tc), *self._fed(e, u, self._mean_after(e, u))))
-        if not pts:
-            return None
-        ts = np.array([t0, t1])
-        if self.time == "linear" and len(pts) >= 2:
-            (ta, ea, ua), (tb, eb, ub) = pts[-2], pts[-1]
-            s = (ts - tb) / (tb - ta)
-            eta, u = eb + s * (eb - ea), ub + s * (ub - ua)
+            e, u = candidate
+            eta, u = self._fed(e, u, self._mean_after(e, u))
+        elif self.samples:
+            _, eta, u = self.samples[-1]
         else:
-            eta, u = np.full(2, pts[-1][1]), np.full(2, pts[-1][2])
-        return BoundaryState(side=self.side, kind=self.kind, t=ts, eta=np.asarray(eta, float),
-                             u_alpha=np.asarray(u, float))
+            return None
+        return BoundaryState(side=self.side, kind=self.kind, t=np.array([t0, t1]),
+                             eta=np.full(2, eta), u_alpha=np.full(2, u))
 
     # -- restart -----------------------------------------------------------------------
     def state(self) -> dict:

@@ -70,17 +70,16 @@ def _break(rule_index: int) -> dict:
         10: lambda d: d.update(output={"every": 0.01}),
         11: lambda d: d.update(gauges=[{"name": "a", "x": -2.0}, {"name": "a", "x": -1.0}]),
         12: lambda d: d["coupling"].update(connect={"sph": "host:5555"}),
-        13: lambda d: d["coupling"].update(feedback_time="linear"),
-        14: lambda d: d["coupling"].update(feedback_detrend=0.5),
-        15: lambda d: d.update(probes=[{"name": "p", "x": 1.0, "z": -0.2},
+        13: lambda d: d["coupling"].update(feedback_detrend=0.5),
+        14: lambda d: d.update(probes=[{"name": "p", "x": 1.0, "z": -0.2},
                                        {"name": "p", "x": 2.0, "z": -0.2}]),
-        16: lambda d: d.update(probes=[{"name": "p", "x": -1.0, "z": -0.2}]),
+        15: lambda d: d.update(probes=[{"name": "p", "x": -1.0, "z": -0.2}]),
     }
-    # 17..: a USAW or k-epsilon key while the base scene has dummy walls, artificial viscosity
+    # 16..: a USAW or k-epsilon key while the base scene has dummy walls, artificial viscosity
     model_keys = {"usaw_max_segments": 16, "usaw_wall_dmin": 0.3, "usaw_continuity_wall": 1.0,
                   "k_init": 1e-5, "eps_init": 1e-6, "wall_roughness": 1e-3, "k_min": 1e-10,
                   "eps_min": 1e-12}
-    for i, (key, value) in enumerate(model_keys.items(), start=17):
+    for i, (key, value) in enumerate(model_keys.items(), start=16):
         edits[i] = lambda d, key=key, value=value: d["sph"].update({key: value})
     edit = edits[rule_index]
     if edit is None:
@@ -133,17 +132,16 @@ def test_feedback_keys_reach_the_coupler_and_bad_values_are_named() -> None:
 
     scene = parse(COUPLED)
     c = coupling_settings(scene)
-    assert (c.feedback, c.feedback_time, c.feedback_detrend) == ("characteristic", "hold", 0.0)
+    assert (c.feedback, c.feedback_detrend) == ("characteristic", 0.0)
     other = parse({**COUPLED, "coupling": {"mode": "implicit", "feedback": "state",
-                                           "feedback_time": "linear", "feedback_detrend": 3.0}})
+                                           "feedback_detrend": 3.0}})
     c = coupling_settings(other)
-    assert (c.feedback, c.feedback_time, c.feedback_detrend) == ("state", "linear", 3.0)
+    assert (c.feedback, c.feedback_detrend) == ("state", 3.0)
     with pytest.raises(SceneError) as e:
         parse({**COUPLED, "coupling": {"mode": "two-way", "feedback": "riemann",
-                                       "feedback_time": "cubic", "feedback_detrend": -1.0}})
+                                       "feedback_detrend": -1.0}})
     text = str(e.value)
     assert "coupling.feedback = 'riemann': Input should be 'characteristic' or 'state'" in text
-    assert "coupling.feedback_time = 'cubic': Input should be 'hold' or 'linear'" in text
     assert "coupling.feedback_detrend = -1.0: Input should be greater than or equal to 0" in text
     with pytest.raises(ValueError, match="coupling.feedback = 'dirichlet': expected one of"):
         Feedback(kind="dirichlet")

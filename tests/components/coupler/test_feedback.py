@@ -10,32 +10,26 @@ from components.coupler.feedback import Feedback
 W = 0.02
 
 
-def test_hold_repeats_the_last_sample_and_linear_extrapolates_a_line_exactly():
-    line = lambda t: 0.01 + 0.3 * t  # noqa: E731
-    hold, lin = Feedback("state", "hold", window=W), Feedback("characteristic", "linear",
-                                                              window=W)
-    assert hold.boundary(0.0, W) is None
-    for n in range(1, 4):                        # SPH samples centred on window middles
-        tc = (n - 0.5) * W
-        hold.accept(tc, line(tc), -line(tc))
-        lin.accept(tc, line(tc), -line(tc))
-    b = hold.boundary(3 * W, 4 * W)
+def test_the_last_sample_is_held_and_an_implicit_iterate_replaces_it():
+    fb = Feedback("state", window=W)
+    assert fb.boundary(0.0, W) is None              # nothing yet: the end stays radiating
+    for n in range(1, 4):                           # SPH samples centred on window middles
+        fb.accept((n - 0.5) * W, 0.01 * n, -0.02 * n)
+    b = fb.boundary(3 * W, 4 * W)
     assert b.kind == "state" and b.side == "right"
-    np.testing.assert_allclose(b.eta, line(2.5 * W))
-    b = lin.boundary(3 * W, 4 * W)
+    np.testing.assert_array_equal(b.t, [3 * W, 4 * W])
+    np.testing.assert_array_equal(b.eta, [0.03, 0.03])
+    np.testing.assert_array_equal(b.u_alpha, [-0.06, -0.06])
+    b = Feedback("characteristic", window=W).boundary(3 * W, 4 * W, candidate=(0.5, 0.25))
     assert b.kind == "characteristic"
-    np.testing.assert_allclose(b.eta, line(np.array([3 * W, 4 * W])), rtol=1e-12)
-    np.testing.assert_allclose(b.u_alpha, -line(np.array([3 * W, 4 * W])), rtol=1e-12)
-    # implicit: the line through the last accepted sample and the current iterate
-    b = lin.boundary(3 * W, 4 * W, candidate=(3.5 * W, line(3.5 * W), 0.0))
-    np.testing.assert_allclose(b.eta, line(np.array([3 * W, 4 * W])), rtol=1e-12)
+    np.testing.assert_array_equal(b.eta, [0.5, 0.5])
 
 
 def test_detrend_removes_a_level_and_a_slow_drift_and_passes_the_wave():
     """Second-order low-pass, tau = 3 s: a constant offset goes entirely, a drift of
     slope s leaves s * 2 tau, a wave of T = 1.2 s keeps 1 - 1/(1 + (omega tau)^2)."""
     tau, T, a, s, off = 3.0, 1.2, 0.05, -1e-3, 0.004
-    fb = Feedback("characteristic", "linear", detrend=tau, window=W)
+    fb = Feedback("characteristic", detrend=tau, window=W)
     t = (np.arange(3000) + 0.5) * W                       # 60 s
     eta = off + s * t + a * np.sin(2 * np.pi * t / T)
     fed = np.array([fb.accept(tc, e, 0.0)[0] for tc, e in zip(t, eta, strict=True)])
@@ -47,10 +41,10 @@ def test_detrend_removes_a_level_and_a_slow_drift_and_passes_the_wave():
 
 
 def test_checkpoint_round_trip():
-    fb = Feedback("characteristic", "linear", detrend=3.0, window=W)
+    fb = Feedback("characteristic", detrend=3.0, window=W)
     for n in range(5):
         fb.accept((n + 0.5) * W, 0.01 * n, 0.002 * n)
-    again = Feedback("characteristic", "linear", detrend=3.0, window=W)
+    again = Feedback("characteristic", detrend=3.0, window=W)
     again.restore(fb.state())
     a, b = fb.boundary(5 * W, 6 * W), again.boundary(5 * W, 6 * W)
     np.testing.assert_array_equal(a.eta, b.eta)
