@@ -19,20 +19,27 @@ from wavecouple.study import metrics, runner, variants
 from wavecouple.study.pareto import pareto_front
 
 MARKERS = {"full-sph": "s", "coupled": "o", "bsq": "^"}
+# The second reference: the dispersive wave model alone, with the scene's wall. Where the
+# scene stays inside its validity (no breaking, no structure: seed case A) it is the more
+# accurate of the two at affordable SPH resolution; near breaking or blocks it is not.
+WAVE_REFERENCE = "bsq-nwogu"
 
 
 def rows_for(outcomes: list[runner.Outcome], gauges: list[str], t_from: float,
              probes: list[tuple[str, float]] = (), rho0: float = 1000.0, g: float = 9.81,
              ) -> list[dict[str, Any]]:
     ref = outcomes[0]
+    wave_ref = next((o for o in outcomes if o.variant.name == WAVE_REFERENCE), None)
     rows = []
     for o in outcomes:
         v = o.variant
-        err = perr = math.nan
+        err = perr = err_w = math.nan
         if o.status == "completed" and ref.status == "completed":
             err = metrics.gauge_error(o.out, ref.out, gauges, t_from)
             if probes:
                 perr = metrics.probe_error(o.out, ref.out, list(probes), rho0, g, t_from)
+        if o.status == "completed" and wave_ref is not None and wave_ref.status == "completed":
+            err_w = metrics.gauge_error(o.out, wave_ref.out, gauges, t_from)
         parts = o.summary.get("sph_particles") or {}
         rows.append({"name": v.name, "family": v.family, "mode": v.mode, "model": v.model,
                      "dr": v.dr if v.dr is not None else "",
@@ -44,7 +51,7 @@ def rows_for(outcomes: list[runner.Outcome], gauges: list[str], t_from: float,
                      "sph_steps": o.summary.get("sph_steps", ""),
                      "bsq_steps": o.summary.get("bsq_steps", ""),
                      "error_eta_nrms": err, "error_pressure_nrms": perr,
-                     "reference": o is ref})
+                     "error_eta_nrms_vs_nwogu": err_w, "reference": o is ref})
     front = pareto_front([r["wall_s"] if not r["reference"] else math.nan for r in rows],
                          [r["error_eta_nrms"] for r in rows])
     for i, r in enumerate(rows):
@@ -53,37 +60,44 @@ def rows_for(outcomes: list[runner.Outcome], gauges: list[str], t_from: float,
 
 
 def chart(rows: list[dict[str, Any]], path: Path, title: str) -> None:
+    """Error against wall time: against full SPH (left, with the Pareto front) and against
+    the wave model alone (right)."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, ax = plt.subplots(figsize=(7.5, 5.2))
-    for fam, marker in MARKERS.items():
-        pts = [r for r in rows if r["family"] == fam and not r["reference"]
-               and math.isfinite(r["error_eta_nrms"]) and r["error_eta_nrms"] > 0]
-        if pts:
-            ax.scatter([r["wall_s"] for r in pts], [r["error_eta_nrms"] for r in pts],
-                       marker=marker, s=55, label=fam, zorder=3)
-            for r in pts:
-                ax.annotate(r["name"], (r["wall_s"], r["error_eta_nrms"]), fontsize=7,
-                            xytext=(4, 3), textcoords="offset points")
-    front = sorted((r for r in rows if r["pareto"]), key=lambda r: r["wall_s"])
-    if front:
-        ax.plot([r["wall_s"] for r in front], [r["error_eta_nrms"] for r in front], "k--",
-                lw=1, label="Pareto front", zorder=2)
-    ref = next((r for r in rows if r["reference"]), None)
-    if ref is not None and ref["status"] == "completed":
-        ax.axvline(ref["wall_s"], color="0.5", lw=0.8, ls=":")
-        ax.text(ref["wall_s"], ax.get_ylim()[0] if ax.has_data() else 1e-3,
-                " reference (full SPH)", rotation=90, fontsize=7, va="bottom", color="0.4")
-    ax.set_xscale("log")
-    ax.set_yscale("log")
-    ax.set_xlabel("wall time (s)")
-    ax.set_ylabel("normalised RMS error of $\\eta$ at the near-shore gauges")
-    ax.set_title(title, fontsize=10)
-    ax.grid(alpha=0.3, which="both")
-    ax.legend(fontsize=8)
+    fig, axes = plt.subplots(1, 2, figsize=(13, 5.2))
+    panels = (("error_eta_nrms", "against the full-SPH reference", True),
+              ("error_eta_nrms_vs_nwogu", f"against the wave model alone ({WAVE_REFERENCE})",
+               False))
+    for ax, (key, what, front_too) in zip(axes, panels, strict=True):
+        for fam, marker in MARKERS.items():
+            pts = [r for r in rows if r["family"] == fam and not r["reference"]
+                   and math.isfinite(r[key]) and r[key] > 0]
+            if pts:
+                ax.scatter([r["wall_s"] for r in pts], [r[key] for r in pts], marker=marker,
+                           s=55, label=fam, zorder=3)
+                for r in pts:
+                    ax.annotate(r["name"], (r["wall_s"], r[key]), fontsize=7, xytext=(4, 3),
+                                textcoords="offset points")
+        front = sorted((r for r in rows if r["pareto"]), key=lambda r: r["wall_s"])
+        if front_too and front:
+            ax.plot([r["wall_s"] for r in front], [r[key] for r in front], "k--", lw=1,
+                    label="Pareto front", zorder=2)
+        ref = next((r for r in rows if r["reference"]), None)
+        if ref is not None and ref["status"] == "completed":
+            ax.axvline(ref["wall_s"], color="0.5", lw=0.8, ls=":")
+            ax.text(ref["wall_s"], ax.get_ylim()[0] if ax.has_data() else 1e-3,
+                    " reference (full SPH)", rotation=90, fontsize=7, va="bottom", color="0.4")
+        ax.set_xscale("log")
+        ax.set_yscale("log")
+        ax.set_xlabel("wall time (s)")
+        ax.set_ylabel("normalised RMS error of $\\eta$ at the near-shore gauges")
+        ax.set_title(what, fontsize=9)
+        ax.grid(alpha=0.3, which="both")
+        ax.legend(fontsize=8)
+    fig.suptitle(title, fontsize=10)
     fig.tight_layout()
     fig.savefig(path, dpi=130)
     plt.close(fig)
