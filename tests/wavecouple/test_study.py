@@ -88,3 +88,22 @@ def test_quick_study_on_a_tiny_scene(tmp_path) -> None:
     assert all(r["error_pressure_nrms"] == "nan" for r in table if r["family"] == "bsq")
     again = speed_accuracy.run(base, tmp_path, quick=True, jobs=2)     # resumes: no reruns
     assert [r["wall_s"] for r in again] == [r["wall_s"] for r in rows]
+
+
+def test_wave_model_variants_stay_off_a_dry_beach() -> None:
+    """Seed case B's SPH end is dry (x = 12.6 m, 0.235 m above still water): the wave model
+    has no wetting and drying, so its variants end where the water is 5 % of the interface
+    depth, with a short sponge, and pass every scene rule."""
+    from pathlib import Path
+
+    from wavecouple.scene import load, parse
+    from wavecouple.scene_rules import validate
+    from wavecouple.study.variants import bsq_only, depth_at
+
+    cfg = Path(__file__).resolve().parents[2] / "configs" / "coastal_protection.toml"
+    base = load(cfg)
+    for model in ("nwogu", "linear"):
+        d = bsq_only(base, model, f"bsq-{model}").scene
+        b = d["boussinesq"]
+        assert b["right"] == "sponge" and depth_at(d["bathymetry"]["points"], b["x1"]) > 0.02
+        assert validate(parse(d, "variant")) == []

@@ -120,7 +120,17 @@ def bsq_only(base: Scene, model: str, name: str) -> Variant:
     b = d["boussinesq"]
     b["model"] = model
     sponge = b.setdefault("sponge", {})
-    if s["right"] == "wall" and model != "linear":    # the analytic model has no walls
+    h_ref = depth_at(pts, float(s["x0"]))               # at the coupling interface
+    x_wet = s["x1"]
+    while depth_at(pts, x_wet) <= 0.05 * h_ref and x_wet > s["x0"]:
+        x_wet -= 0.1                          # no wetting and drying: stay off the dry beach
+    if x_wet < s["x1"]:
+        # a beach: the wave model ends where the water is 5 % of the interface depth, with a
+        # short sponge for the shoreline (gauges beyond it are not measured by this variant)
+        _set_bsq_extent(d, x_wet, dx)
+        b["right"], sponge["right"] = "sponge", min(0.3, 0.5 * (x_wet - s["x0"]))
+        d["gauges"] = [g for g in d.get("gauges", []) if g["x"] <= x_wet]
+    elif s["right"] == "wall" and model != "linear":    # the analytic model has no walls
         _set_bsq_extent(d, s["x1"], dx)
         b["right"] = "wall"
         sponge.pop("right", None)
