@@ -70,3 +70,14 @@ def test_calm_flat_flume_needs_sph_only_near_the_wall() -> None:
     p = make_plan(_scene("flat_bottom.toml"), margin_wavelengths=0.5, duration=4.0)
     assert p.limit == "wall at the SPH end" and p.limit_x == 2.5
     assert 0.0 < p.interface_x < 2.5 and p.cost_ratio < 0.2
+
+
+def test_a_wave_far_from_breaking_against_a_wall_is_not_called_breaking() -> None:
+    """Seed case A (valid variant): H/L = 0.06 on a flat bed, half the Miche limit, ends at
+    a wall. The wall's standing wave (slopes up to 2 k a, past the progressive-wave limit
+    the indicator uses) must not be reported as breaking: the pre-run absorbs at the end,
+    and the interface is placed from the wall alone."""
+    plan = make_plan(_scene("flat_bottom.toml"))
+    assert plan.reasons["breaking onset"] is None
+    assert plan.limit == "wall at the SPH end"
+    assert 0.0 < plan.interface_x < 2.5

@@ -122,7 +122,8 @@ def pre_run_scene(base: Scene, duration: float | None) -> tuple[dict, float]:
     """The wave model alone up to where it becomes too shallow; returns (scene, x_end).
 
     The pre-run ends where h < SHALLOW_FRACTION h0, in a sponge over the part shallower
-    than twice that, so nothing reflects back over the region being judged.
+    than twice that, or, deep to the end, in a sponge one wavelength long past the end, so
+    nothing reflects back over the region being judged.
     """
     d = copy.deepcopy(base.resolved())
     pts = d["bathymetry"]["points"]
@@ -139,8 +140,17 @@ def pre_run_scene(base: Scene, duration: float | None) -> tuple[dict, float]:
         x_sp = float(xs[depth < 2 * SHALLOW_FRACTION * h0][0])
         b["right"], sponge["right"] = "sponge", max(x_end - x_sp, 4 * dx)
     else:
-        b["right"] = "wall"
-        sponge.pop("right", None)
+        # deep to the end (a flume closed by a structure or a wall): absorb past it, over a
+        # flat wavelength appended to the bed. A wall here would make a standing wave whose
+        # slopes pass the progressive-wave Miche limit the indicator uses, so the plan
+        # would report breaking where none happens (seed case A did: x = -3.5 m); what the
+        # structure reflects is SPH's to model.
+        period = d.get("waves", {}).get("period") or 1.0
+        L = airy_wavelength(period, max(depth_at(pts, x_end), 1e-3), d["scene"]["g"])
+        pts.append([x_end + L, pts[-1][1]])
+        b["x1"] = x_end + L
+        b["nx"] = int(round((b["x1"] - b["x0"]) / dx)) + 1
+        b["right"], sponge["right"] = "sponge", L
     d.pop("sph", None)
     d["obstacles"], d["gauges"], d["probes"] = [], [], []
     d["coupling"] = {"mode": "none", "transport": "library"}
