@@ -73,7 +73,8 @@ def chart(rows: list[dict[str, Any]], path: Path, title: str) -> None:
                False))
     for ax, (key, what, front_too) in zip(axes, panels, strict=True):
         for fam, marker in MARKERS.items():
-            pts = [r for r in rows if r["family"] == fam and not r["reference"]
+            pts = [r for r in rows if r["family"] == fam
+                   and (not r["reference"] or not front_too)
                    and math.isfinite(r[key]) and r[key] > 0]
             if pts:
                 ax.scatter([r["wall_s"] for r in pts], [r[key] for r in pts], marker=marker,
@@ -86,14 +87,14 @@ def chart(rows: list[dict[str, Any]], path: Path, title: str) -> None:
             ax.plot([r["wall_s"] for r in front], [r[key] for r in front], "k--", lw=1,
                     label="Pareto front", zorder=2)
         ref = next((r for r in rows if r["reference"]), None)
-        if ref is not None and ref["status"] == "completed":
+        if ref is not None and ref["status"] == "completed" and front_too:
             ax.axvline(ref["wall_s"], color="0.5", lw=0.8, ls=":")
-            ax.text(ref["wall_s"], ax.get_ylim()[0] if ax.has_data() else 1e-3,
-                    " reference (full SPH)", rotation=90, fontsize=7, va="bottom", color="0.4")
+            ax.text(ref["wall_s"], 0.03, " reference (full SPH)", rotation=90, fontsize=7,
+                    va="bottom", color="0.4", transform=ax.get_xaxis_transform())
         ax.set_xscale("log")
         ax.set_yscale("log")
         ax.set_xlabel("wall time (s)")
-        ax.set_ylabel("normalised RMS error of $\\eta$ at the near-shore gauges")
+        ax.set_ylabel("normalised RMS error of $\\eta$ (near-shore gauges)")
         ax.set_title(what, fontsize=9)
         ax.grid(alpha=0.3, which="both")
         ax.legend(fontsize=8)
