@@ -242,6 +242,9 @@ def study_speed_accuracy(
                                    help="2x coarser dr, only until the wave has passed the "
                                         "near-shore gauges"),
         jobs: int = typer.Option(0, "--jobs", help="runs at once (default: cores // 2)"),
+        only: list[str] = typer.Option([], "--only",
+                                       help="run just this variant (repeatable; the reference "
+                                            "and completed runs are always included)"),
         set_: list[str] = typer.Option([], "--set", help="override KEY.SUB=VALUE")) -> None:
     """Run full SPH, coupled and wave-model-only variants; chart error against cost."""
     import os
@@ -256,7 +259,7 @@ def study_speed_accuracy(
                       f"{o.reason[:100]}")
 
     try:
-        rows = speed_accuracy.run(base, out, quick, jobs, progress)
+        rows = speed_accuracy.run(base, out, quick, jobs, progress, only or None)
     except ValueError as e:
         console.print(f"[red]error:[/red] {e}")
         raise typer.Exit(2) from None

@@ -8,10 +8,14 @@ that ``coupling.checkpoint_every`` makes the run write.
 
 from __future__ import annotations
 
+import contextlib
 import math
 import platform
+import signal
 import sys
+import threading
 import time
+from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -134,6 +138,27 @@ class Progress:
             self.p.stop()
 
 
+class Terminated(KeyboardInterrupt):
+    """SIGTERM, turned into an interrupt so that a run ends as `interrupted`, its services
+    stopped and its files closed, as on Ctrl-C (batch systems send SIGTERM at their limit)."""
+
+
+@contextlib.contextmanager
+def _sigterm_interrupts() -> Iterator[None]:
+    if threading.current_thread() is not threading.main_thread():
+        yield                                     # signals reach the main thread only
+        return
+
+    def handler(signum: int, frame: Any) -> None:
+        raise Terminated(f"signal {signum}")
+
+    previous = signal.signal(signal.SIGTERM, handler)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
 def execute(scene: Scene, out: Path, *, transport: str | None = None,
             connect: dict[str, str] | None = None, keys: Path | None = None,
             broker: str | None = None, restart: bool = False, progress: bool = False,
@@ -162,7 +187,8 @@ def execute(scene: Scene, out: Path, *, transport: str | None = None,
     ckpt = load_checkpoint(out / "checkpoint.bin") if restart else None
     resume_t = float(ckpt["t"]) if ckpt is not None else None
     wave = sph = None
-    with Launcher(log_dir=out / "logs", keys=keys, broker=broker or c.broker) as launcher:
+    with Launcher(log_dir=out / "logs", keys=keys, broker=broker or c.broker) as launcher, \
+            _sigterm_interrupts():
         try:
             t_setup = time.perf_counter()
             if scene.boussinesq is not None:
@@ -224,6 +250,8 @@ def execute(scene: Scene, out: Path, *, transport: str | None = None,
             for model in (wave, sph):             # services end with the run they served
                 if model is not None:
                     model.finalize()
+        except Terminated:
+            status, reason = "interrupted", "terminated (SIGTERM, e.g. a batch system's limit)"
         except KeyboardInterrupt:
             status, reason = "interrupted", "interrupted by the user (SIGINT)"
         except ServiceDied as e:

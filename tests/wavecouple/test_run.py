@@ -86,17 +86,20 @@ def _valid_rows(path: Path) -> int:
     return t.size
 
 
-def test_ctrl_c_interrupts_cleanly(tmp_path: Path) -> None:
+@pytest.mark.parametrize("sig, why", [(signal.SIGINT, "SIGINT"), (signal.SIGTERM, "SIGTERM")])
+def test_ctrl_c_interrupts_cleanly(tmp_path: Path, sig: int, why: str) -> None:
+    """Ctrl-C, and SIGTERM (what a batch system sends at its time limit), end the run as
+    interrupted with valid files and no orphans."""
     proc = subprocess.Popen([str(WAVECOUPLE), "run", str(BSQ), "--out", str(tmp_path),
                              "--set", "scene.duration=600"], cwd=ROOT,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     _wait_rows(tmp_path / "gauges.csv", 20)
     kids = psutil.Process(proc.pid).children(recursive=True)
-    proc.send_signal(signal.SIGINT)
+    proc.send_signal(sig)
     proc.wait(30)
     assert proc.returncode == 130
     s = json.loads((tmp_path / "summary.json").read_text())
-    assert s["status"] == "interrupted"
+    assert s["status"] == "interrupted" and why in s["reason"]
     assert _valid_rows(tmp_path / "gauges.csv") >= 20
     time.sleep(0.5)
     assert not [k for k in kids if k.is_running() and k.status() != psutil.STATUS_ZOMBIE]

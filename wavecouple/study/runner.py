@@ -52,6 +52,15 @@ def _check(v: Variant) -> str:
     return "; ".join(problems)
 
 
+def is_done(v: Variant, root: Path) -> bool:
+    """Whether the study folder holds a completed run of this variant."""
+    path = root / "runs" / v.name / "summary.json"
+    if not path.exists():
+        return False
+    s = json.loads(path.read_text())
+    return s.get("status") == "completed" and "_study" in s
+
+
 def run_one(v: Variant, root: Path, extra_args: Sequence[str] = ()) -> Outcome:
     out = root / "runs" / v.name
     out.mkdir(parents=True, exist_ok=True)

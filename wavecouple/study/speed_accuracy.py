@@ -123,11 +123,20 @@ def planned_variant(base: Scene, vs: list[variants.Variant], quick: bool
     return v
 
 
-def run(base: Scene, out: Path, quick: bool, jobs: int, progress=None) -> list[dict[str, Any]]:
+def run(base: Scene, out: Path, quick: bool, jobs: int, progress=None,
+        only: list[str] | None = None) -> list[dict[str, Any]]:
+    """Run the study (``only``: run just these variants, besides the reference and those
+    already completed in ``out``; the rest are left out of the table)."""
     vs = variants.speed_accuracy(base, quick)
     planned = planned_variant(base, vs, quick)
     if planned is not None:
         vs.insert(6, planned)                   # beside the hand-placed one-way variants
+    if only:
+        unknown = sorted(set(only) - {v.name for v in vs})
+        if unknown:
+            raise ValueError(f"--only: no variant named {', '.join(unknown)} (variants: "
+                             f"{', '.join(v.name for v in vs)})")
+        vs = [v for i, v in enumerate(vs) if i == 0 or v.name in only or runner.is_done(v, out)]
     outcomes = runner.run_all(vs, out, jobs, progress)
     _, sph_gauges = split_gauges(base)
     names = [n for n, _ in sph_gauges]
