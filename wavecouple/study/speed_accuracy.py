@@ -104,6 +104,41 @@ def chart(rows: list[dict[str, Any]], path: Path, title: str) -> None:
     plt.close(fig)
 
 
+def gauge_chart(rows: list[dict[str, Any]], root: Path, gauges: list[str], path: Path,
+                most: int = 5) -> None:
+    """The near-shore gauges of the reference, the wave model alone and the best coupled
+    variants (lowest error first), so the errors in study.csv can be looked at."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from wavecouple.plots import read_gauges
+
+    done = [r for r in rows if r["status"] == "completed"]
+    coupled = sorted((r for r in done if r["family"] == "coupled"
+                      and math.isfinite(r["error_eta_nrms"])), key=lambda r: r["error_eta_nrms"])
+    pick = [r for r in done if r["reference"] or r["name"] == WAVE_REFERENCE]
+    pick += coupled[:max(most - len(pick), 0)]
+    if not gauges or not pick:
+        return
+    fig, axes = plt.subplots(len(gauges), 1, figsize=(11, 2.4 * len(gauges)), sharex=True,
+                             squeeze=False)
+    for ax, g in zip(axes[:, 0], gauges, strict=True):
+        for r in pick:
+            t, data = read_gauges(root / "runs" / r["name"] / "gauges.csv")
+            if g in data:
+                ax.plot(t, data[g], lw=1.6 if r["reference"] else 1.0, label=r["name"],
+                        color="k" if r["reference"] else None)
+        ax.set_ylabel(f"{g}: $\\eta$ (m)")
+        ax.grid(alpha=0.3)
+    axes[0, 0].legend(fontsize=7, ncol=len(pick))
+    axes[-1, 0].set_xlabel("t (s)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
 def planned_variant(base: Scene, vs: list[variants.Variant], quick: bool
                     ) -> variants.Variant | None:
     """One-way coupling with the interface where `wavecouple plan` puts it (None when that
@@ -147,4 +182,5 @@ def run(base: Scene, out: Path, quick: bool, jobs: int, progress=None,
                     rho0=base.sph.rho0 or 1000.0, g=base.scene.g)
     runner.write_csv(out / "study.csv", rows)
     chart(rows, out / "speed_accuracy.png", f"{base.scene.name}: error against cost")
+    gauge_chart(rows, out, names, out / "gauges.png")
     return rows
