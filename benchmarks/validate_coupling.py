@@ -111,6 +111,11 @@ def main(argv: list[str] | None = None) -> int:
     res["one_way_vs_bsq_wall_gm2"] = compare(out / "one_way_wall", out / "bsq_wall", "g_m2",
                                              t0, t1)
     res["last_10_periods_s"] = [t0, t1]
+    ti = min(t1, ns.implicit_duration)
+    if ti > t0 + T:                        # the implicit run reaches into the same window
+        res["implicit_vs_bsq_wall_gm2"] = compare(out / "implicit", out / "bsq_wall", "g_m2",
+                                                  t0, ti)
+        res["implicit_window_s"] = [t0, ti]
     imp = runs["implicit"].get("coupling") or {}
     res["implicit"] = {"windows": runs["implicit"].get("exchange_windows"),
                        "iterations": imp.get("iterations"),
