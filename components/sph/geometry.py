@@ -63,6 +63,34 @@ def polygon_self_intersects(pts) -> bool:
     return False
 
 
+MIN_GAP_DR = 3.0    # water between two walls needs this many spacings (2.5 failed: case B)
+
+
+def _point_segment(px: float, pz: float, a: tuple, b: tuple) -> float:
+    ax, az = a
+    dx, dz = b[0] - ax, b[1] - az
+    ll = dx * dx + dz * dz
+    t = 0.0 if ll == 0.0 else min(1.0, max(0.0, ((px - ax) * dx + (pz - az) * dz) / ll))
+    return math.hypot(px - ax - t * dx, pz - az - t * dz)
+
+
+def polyline_gap(a: list, a_closed: bool, b: list, b_closed: bool) -> float:
+    """Smallest distance between two polylines (0 where they touch or cross); setup-time
+    geometry, a few vertices each."""
+    def segs(pts: list, closed: bool) -> list:
+        n = len(pts)
+        return [(pts[k], pts[(k + 1) % n]) for k in range(n if closed else n - 1)]
+
+    best = math.inf
+    for p0, p1 in segs(a, a_closed):
+        for q0, q1 in segs(b, b_closed):
+            if _segments_cross(p0, p1, q0, q1):
+                return 0.0
+            best = min(best, _point_segment(*p0, q0, q1), _point_segment(*p1, q0, q1),
+                       _point_segment(*q0, p0, p1), _point_segment(*q1, p0, p1))
+    return best
+
+
 def check_geometry(p) -> list[str]:
     """Geometry violations for SPHParams ``p`` (messages name the scene key)."""
     e: list[str] = []
@@ -93,6 +121,22 @@ def check_geometry(p) -> list[str]:
         if min(max(xs) - min(xs), max(zs) - min(zs)) < 2 * p.dr or area < 4 * p.dr ** 2:
             e.append(f"obstacles[{i}].polygon: smaller than 2 dr (dr={p.dr}); too coarse "
                      "to resolve, refine sph.dr")
+    bed = [(float(q[0]), float(q[1])) for q in p.bed]
+    for i, poly in enumerate(p.obstacles):
+        if len(poly) < 3:
+            continue
+        others = [("the bed", bed, False)] + [(f"obstacles[{j}]", o, True)
+                                              for j, o in enumerate(p.obstacles) if j > i]
+        shape = [(float(x), float(z)) for x, z in poly]
+        gaps = [(polyline_gap(shape, True, other, closed), name)
+                for name, other, closed in others]
+        narrow = [(g, n) for g, n in gaps if 1e-9 < g < MIN_GAP_DR * p.dr]
+        if narrow:
+            gap, name = min(narrow)
+            e.append(f"obstacles[{i}].polygon: the water gap to {name} is {gap:.4g} m, "
+                     f"fewer than {MIN_GAP_DR:g} particle spacings (dr={p.dr}): the fluid "
+                     "there cannot be resolved and is squeezed into the walls; refine sph.dr "
+                     "or widen the gap")
     for i, b in enumerate(p.fluid):
         if b[2] - b[0] < 2 * p.dr or b[3] - b[1] < 2 * p.dr:
             e.append(f"sph.fluid[{i}].box={list(b)}: thinner than 2 dr (dr={p.dr})")

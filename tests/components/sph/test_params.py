@@ -81,6 +81,31 @@ def test_geometry_rejections():
     assert check_scene(ok) == []
 
 
+def _block(x: float, z: float, size: float = 0.1) -> dict:
+    return {"polygon": [[x, z], [x + size, z], [x + size, z + size], [x, z + size]]}
+
+
+def test_water_gaps_narrower_than_three_spacings_are_rejected():
+    """Seed case B's blocks sit 0.05 m off the slope and from each other: at dr = 0.02
+    (2.5 spacings) particles were squeezed into the walls within 0.06 s; at 5 they run."""
+    s = tank_scene()
+    dr = s["sph"]["dr"]
+    assert dr == pytest.approx(0.02)
+    bed = max(q[1] for q in s["bathymetry"]["points"])
+    raised = copy.deepcopy(s)
+    raised["obstacles"] = [_block(0.4, bed + 2.5 * dr)]
+    msgs = check_scene(raised)
+    assert any("obstacles[0]" in m and "water gap to the bed" in m and "3 particle" in m
+               for m in msgs), msgs
+    pair = copy.deepcopy(s)
+    pair["obstacles"] = [_block(0.3, bed + 0.1), _block(0.3 + 0.1 + 2 * dr, bed + 0.1)]
+    msgs = check_scene(pair)
+    assert any("obstacles[0]" in m and "obstacles[1]" in m for m in msgs), msgs
+    wide = copy.deepcopy(s)
+    wide["obstacles"] = [_block(0.3, bed + 5 * dr), _block(0.3 + 0.1 + 5 * dr, bed + 5 * dr)]
+    assert check_scene(wide) == []
+
+
 def test_usaw_or_k_epsilon_plugins_resolve_or_say_why():
     # the plug-ins live in components/sph/usaw and components/sph/turbulence (another
     # helper); until they expose MODEL the scene is rejected with a reason, never silently
