@@ -44,19 +44,29 @@ def test_limits() -> None:
     small = wire.Limits(max_header_bytes=100, max_frames=3, max_total_bytes=10000)
     with pytest.raises(WireError, match="header has"):
         wire.decode(wire.encode({"s": "x" * 200}), small)
+    framed = wire.INLINE_BYTES // 8 + 1                       # the smallest framed array
     with pytest.raises(WireError, match="frames, limit is 3"):
-        wire.decode(wire.encode({"a": [np.zeros(300)] * 3}), small)
+        wire.decode(wire.encode({"a": [np.zeros(framed)] * 3}), small)
     with pytest.raises(WireError, match="bytes, limit is 10000"):
-        wire.decode(wire.encode({"a": np.zeros(2000)}), small)
+        wire.decode(wire.encode({"a": np.zeros(2000)}),
+                    wire.Limits(max_header_bytes=10**6, max_total_bytes=10000))
 
 
 def test_small_arrays_travel_inline_large_ones_as_frames() -> None:
     assert len(wire.encode({"a": np.zeros(wire.INLINE_BYTES // 8)})) == 1
     assert len(wire.encode({"a": np.zeros(wire.INLINE_BYTES // 8 + 1)})) == 2
+    # many small arrays: inline up to INLINE_TOTAL_BYTES, then frames (the header stays
+    # far below the decoder's limit), and the message decodes to the same arrays
+    small = [np.full(4096, float(i)) for i in range(40)]            # 40 x 32 KiB
+    frames = wire.encode({"a": small})
+    assert 2 <= len(frames) <= 40 and len(frames[0]) <= wire.INLINE_TOTAL_BYTES + 4096
+    out = wire.decode(frames)["a"]
+    assert all(np.array_equal(x, y) for x, y in zip(out, small, strict=True))
 
 
 def test_array_reference_checks() -> None:
-    frames = wire.encode({"a": np.zeros(400)})
+    frames = wire.encode({"a": np.zeros(wire.INLINE_BYTES // 8 + 1)})
+    assert len(frames) == 2
     with pytest.raises(WireError, match="has 16 bytes, its header declares"):
         wire.decode([frames[0], b"\x00" * 16])
     with pytest.raises(WireError, match="reference to frame 1"):
