@@ -29,6 +29,15 @@ def interface_x(s: Scene) -> float:
     return s.sph.x0
 
 
+def _inside_surface_piercing_obstacle(s: Scene, x: float) -> bool:
+    for o in s.obstacles:
+        xs = [q[0] for q in o.polygon]
+        zs = [q[1] for q in o.polygon]
+        if min(xs) < x < max(xs) and min(zs) < 0.0 < max(zs):
+            return True
+    return False
+
+
 def buffer_start(s: Scene) -> float:
     assert s.sph is not None
     return interface_x(s) - s.sph.buffer_layers * s.sph.dr
@@ -148,6 +157,11 @@ def _model_key_rule(key: str, option: str, value: str, model: str) -> Rule:
 
 RULES += tuple(_model_key_rule(k, "walls", "usaw", "USAW wall") for k in USAW_KEYS)
 RULES += tuple(_model_key_rule(k, "viscosity", "k-epsilon", "k-epsilon") for k in KEPS_KEYS)
+RULES += (Rule(("gauges", "obstacles"),
+                lambda s: any(_inside_surface_piercing_obstacle(s, g.x) for g in s.gauges),
+                "a gauge measures the free surface, and inside an obstacle that pierces still "
+                "water (its polygon spans z = 0 at the gauge's x) there is none: move the "
+                "gauge into water"),)
 
 
 def _component_checks(scene: Scene) -> list[str]:
