@@ -19,6 +19,7 @@ from wavecouple.study import metrics, runner, variants
 from wavecouple.study.pareto import pareto_front
 
 MARKERS = {"full-sph": "s", "coupled": "o", "bsq": "^"}
+COLORS = {"full-sph": "tab:blue", "coupled": "tab:orange", "bsq": "tab:green"}
 # The second reference: the dispersive wave model alone, with the scene's wall. Where the
 # scene stays inside its validity (no breaking, no structure: seed case A) it is the more
 # accurate of the two at affordable SPH resolution; near breaking or blocks it is not.
@@ -78,7 +79,7 @@ def chart(rows: list[dict[str, Any]], path: Path, title: str) -> None:
                    and math.isfinite(r[key]) and r[key] > 0]
             if pts:
                 ax.scatter([r["wall_s"] for r in pts], [r[key] for r in pts], marker=marker,
-                           s=55, label=fam, zorder=3)
+                           s=55, label=fam, zorder=3, color=COLORS[fam])
                 for r in pts:
                     ax.annotate(r["name"], (r["wall_s"], r[key]), fontsize=7, xytext=(4, 3),
                                 textcoords="offset points")
