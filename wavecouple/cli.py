@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import sys
 from pathlib import Path
+from typing import Any
 
 import typer
 from rich.console import Console
@@ -234,6 +235,42 @@ study_app = typer.Typer(no_args_is_help=True, help="Studies: speed-accuracy, sta
 app.add_typer(study_app, name="study")
 
 
+class _StudyProgress:
+    """One line per finished variant and, on a terminal, a bar with the count and ETA."""
+
+    def __init__(self) -> None:
+        self.bar: Any = None
+        self.task: Any = None
+
+    def start(self, total: int) -> None:
+        from wavecouple import run as runmod
+
+        if runmod.stderr_is_tty():
+            from rich.progress import (
+                BarColumn,
+                MofNCompleteColumn,
+                Progress,
+                TimeElapsedColumn,
+                TimeRemainingColumn,
+            )
+
+            self.bar = Progress("variants", BarColumn(), MofNCompleteColumn(),
+                                TimeElapsedColumn(), TimeRemainingColumn(), console=console)
+            self.bar.start()
+            self.task = self.bar.add_task("variants", total=total)
+
+    def __call__(self, o: Any) -> None:
+        console.print(f"{o.variant.name:>28}: {o.status:<10} {o.wall_s:8.1f} s  "
+                      f"{o.reason[:100]}")
+        if self.bar is not None:
+            self.bar.advance(self.task)
+
+    def stop(self) -> None:
+        if self.bar is not None:
+            self.bar.stop()
+            self.bar = None
+
+
 @study_app.command("speed-accuracy")
 def study_speed_accuracy(
         scene: Path = typer.Argument(..., help="a coupled scene (TOML)"),
@@ -254,15 +291,14 @@ def study_speed_accuracy(
     base = _load_scene(scene, set_)
     jobs = jobs or max(1, (os.cpu_count() or 2) // 2)
 
-    def progress(o) -> None:
-        console.print(f"{o.variant.name:>18}: {o.status:<10} {o.wall_s:8.1f} s  "
-                      f"{o.reason[:100]}")
-
+    progress = _StudyProgress()
     try:
         rows = speed_accuracy.run(base, out, quick, jobs, progress, only or None)
     except ValueError as e:
         console.print(f"[red]error:[/red] {e}")
         raise typer.Exit(2) from None
+    finally:
+        progress.stop()
     front = [r["name"] for r in rows if r["pareto"]]
     console.print(f"wrote {out / 'study.csv'} and {out / 'speed_accuracy.png'}; "
                   f"Pareto front: {', '.join(front) or 'empty'}")
@@ -283,8 +319,11 @@ def study_stability(
 
     base = _load_scene(scene, set_)
     jobs = jobs or max(1, (os.cpu_count() or 2) // 2)
-    rows = stability.run(base, out, quick, jobs,
-                         lambda o: console.print(f"{o.variant.name:>28}: {o.status}"))
+    progress = _StudyProgress()
+    try:
+        rows = stability.run(base, out, quick, jobs, progress)
+    finally:
+        progress.stop()
     counts = Counter((r["model"], r["label"]) for r in rows)
     for (model, label), n in sorted(counts.items()):
         console.print(f"{model:>8} {label:<18} {n}")

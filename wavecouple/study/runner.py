@@ -108,6 +108,9 @@ def run_all(variants: Sequence[Variant], root: Path, jobs: int,
             extra_args: Sequence[str] = ()) -> list[Outcome]:
     """Run every variant (at most ``jobs`` at once); results in the variants' order."""
     root.mkdir(parents=True, exist_ok=True)
+    start = getattr(progress, "start", None)
+    if start is not None:
+        start(len(variants))                          # a progress bar learns the total
     results: dict[str, Outcome] = {}
     with ThreadPoolExecutor(max(1, jobs)) as pool:
         futures = {pool.submit(run_one, v, root, extra_args): v.name for v in variants}
