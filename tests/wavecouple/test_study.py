@@ -107,3 +107,22 @@ def test_wave_model_variants_stay_off_a_dry_beach() -> None:
         b = d["boussinesq"]
         assert b["right"] == "sponge" and depth_at(d["bathymetry"]["points"], b["x1"]) > 0.02
         assert validate(parse(d, "variant")) == []
+
+
+def test_a_completed_run_is_reused_only_for_the_same_scene(tmp_path) -> None:
+    """Resuming reuses a completed run of the same scene; an edited scene runs again."""
+    from pathlib import Path
+
+    from wavecouple.scene import load
+    from wavecouple.study import runner
+    from wavecouple.study.variants import bsq_only
+
+    cfg = Path(__file__).resolve().parents[2] / "configs" / "flat_bottom.toml"
+    v = bsq_only(load(cfg, ["scene.duration=0.4"]), "nwogu", "bsq")
+    first = runner.run_one(v, tmp_path)
+    assert first.status == "completed", first.reason
+    assert runner.run_one(v, tmp_path).wall_s == first.wall_s           # reused
+    v.scene["scene"]["duration"] = 0.6
+    assert not runner.is_done(v, tmp_path)
+    again = runner.run_one(v, tmp_path)
+    assert again.status == "completed" and again.summary["sim_time_s"] > 0.5

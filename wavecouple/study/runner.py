@@ -10,6 +10,7 @@ measured from outside.
 from __future__ import annotations
 
 import csv
+import hashlib
 import json
 import math
 import os
@@ -52,24 +53,40 @@ def _check(v: Variant) -> str:
     return "; ".join(problems)
 
 
-def is_done(v: Variant, root: Path) -> bool:
-    """Whether the study folder holds a completed run of this variant."""
+def scene_hash(v: Variant) -> str:
+    """What a completed run is checked against before it is reused: the scene it ran."""
+    return hashlib.sha256(to_toml(v.scene).encode()).hexdigest()
+
+
+def _completed(v: Variant, root: Path) -> dict | None:
+    """The summary of a completed run of exactly this variant's scene, else None (a run of
+    an older version of the scene is run again, not reused; runs recorded before the hash
+    was kept are reused)."""
     path = root / "runs" / v.name / "summary.json"
     if not path.exists():
-        return False
+        return None
     s = json.loads(path.read_text())
-    return s.get("status") == "completed" and "_study" in s
+    st = s.get("_study")
+    if s.get("status") != "completed" or st is None:
+        return None
+    if st.get("scene_sha256", scene_hash(v)) != scene_hash(v):
+        return None
+    return s
+
+
+def is_done(v: Variant, root: Path) -> bool:
+    """Whether the study folder holds a completed run of this variant."""
+    return _completed(v, root) is not None
 
 
 def run_one(v: Variant, root: Path, extra_args: Sequence[str] = ()) -> Outcome:
     out = root / "runs" / v.name
     out.mkdir(parents=True, exist_ok=True)
     summary_path = out / "summary.json"
-    if summary_path.exists():
-        s = json.loads(summary_path.read_text())
-        if s.get("status") == "completed" and "_study" in s:
-            return Outcome(v, "completed", "", s["_study"]["wall_s"], s["_study"]["cpu_s"],
-                           s["_study"]["peak_rss_mb"], {**s, "_out": str(out)})
+    s = _completed(v, root)
+    if s is not None:
+        return Outcome(v, "completed", "", s["_study"]["wall_s"], s["_study"]["cpu_s"],
+                       s["_study"]["peak_rss_mb"], {**s, "_out": str(out)})
     problems = _check(v)
     if problems:
         return Outcome(v, "invalid", problems, summary={"_out": str(out)})
@@ -97,7 +114,8 @@ def run_one(v: Variant, root: Path, extra_args: Sequence[str] = ()) -> Outcome:
     cpu = ru.ru_utime + ru.ru_stime
     peak = max(peak, ru.ru_maxrss * 1024)
     s = json.loads(summary_path.read_text()) if summary_path.exists() else {}
-    s["_study"] = {"wall_s": wall, "cpu_s": cpu, "peak_rss_mb": peak / 2**20}
+    s["_study"] = {"wall_s": wall, "cpu_s": cpu, "peak_rss_mb": peak / 2**20,
+                   "scene_sha256": scene_hash(v)}
     summary_path.write_text(json.dumps(s, indent=1))
     return Outcome(v, s.get("status", "failed"), s.get("reason", f"exit {status}"), wall, cpu,
                    peak / 2**20, {**s, "_out": str(out)})
