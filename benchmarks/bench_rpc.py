@@ -2,8 +2,8 @@
 """RPC round trip and bandwidth: wavecouple's broker against raw pyzmq, in one invocation.
 
 For float64 payloads of 8 B, 8 KiB, 1 MiB and 10 MiB it measures the round trip of
-``Echo.echo_array`` over the library, inproc, ipc and tcp transports, interleaved repeat by
-repeat with a raw pyzmq REQ/REP echo (msgpack header + one array frame, zero-copy at
+``Echo.echo_array`` over the library, inproc, ipc and tcp transports, interleaved call by
+call with a raw pyzmq REQ/REP echo (msgpack header + one array frame, zero-copy at
 >= 64 KiB: the same work a hand-written RPC does) over ipc and tcp, so both see the same
 machine load. When ../shared/peers/raw_zmq_rpc.py exists it is also run, as an independent
 peer, and its JSON is embedded. Writes JSON (default benchmarks/results/rpc.json).
@@ -110,6 +110,28 @@ def _time_calls(fn, a: np.ndarray, iters: int) -> float:
     return statistics.median(rtts)
 
 
+def _time_pairs(raw_fn, our_fn, a: np.ndarray, iters: int) -> tuple[float, float]:
+    """Median round trips (s) of raw_fn(a) and our_fn(a), called alternately: one call of
+    each per iteration, the order swapped every iteration. Both then see the same machine
+    state to within a round trip; timing them in separate batches let this VM's drift
+    (+-30 % over minutes) land on one side of a ratio."""
+    raw, ours = [], []
+    t_end = time.perf_counter() + 2 * TIME_CAP_S
+    for i in range(iters):
+        first, second, s1, s2 = ((raw_fn, our_fn, raw, ours) if i % 2 == 0
+                                 else (our_fn, raw_fn, ours, raw))
+        t0 = time.perf_counter()
+        first(a)
+        t1 = time.perf_counter()
+        second(a)
+        t2 = time.perf_counter()
+        s1.append(t1 - t0)
+        s2.append(t2 - t1)
+        if t2 > t_end:
+            break
+    return statistics.median(raw), statistics.median(ours)
+
+
 def _spin() -> subprocess.Popen:
     code = "import os,time\nos.nice(19)\nt=time.time()+900\nwhile time.time()<t: pass"
     return subprocess.Popen([sys.executable, "-c", code])
@@ -144,11 +166,11 @@ def run(repeats: int, quick: bool) -> dict:
             for _ in range(repeats):
                 for n in sizes:
                     iters = ITERS[n] // (4 if quick else 1)
-                    for t in ("ipc", "tcp"):                   # interleaved: raw, then ours
-                        samples.setdefault((f"raw-{t}", n), []).append(
-                            _time_calls(raws[t].echo_array, arrays[n], iters))
-                        samples.setdefault((t, n), []).append(
-                            _time_calls(clients[t].echo_array, arrays[n], iters))
+                    for t in ("ipc", "tcp"):                   # interleaved call by call
+                        r, o = _time_pairs(raws[t].echo_array, clients[t].echo_array,
+                                           arrays[n], iters)
+                        samples.setdefault((f"raw-{t}", n), []).append(r)
+                        samples.setdefault((t, n), []).append(o)
                     for t in ("library", "inproc"):
                         samples.setdefault((t, n), []).append(
                             _time_calls(clients[t].echo_array, arrays[n], iters))
@@ -161,6 +183,8 @@ def run(repeats: int, quick: bool) -> dict:
         base = samples.get((f"raw-{t}", n))
         if base:
             row["ratio_to_raw"] = round(statistics.median(s) / statistics.median(base), 3)
+            per = [o / r for o, r in zip(s, base, strict=True)]   # paired repeat by repeat
+            row["ratio_min"], row["ratio_max"] = round(min(per), 3), round(max(per), 3)
         results.append(row)
     return {"results": results}
 
@@ -199,13 +223,15 @@ def main(argv: list[str] | None = None) -> int:
                        "libzmq": zmq.zmq_version(), "numpy": np.__version__,
                        "numba": numba.__version__, "load_avg": os.getloadavg()},
            "spin": bool(spin), "rtt_def": "median over repeats of the per-repeat median "
-           "round trip seen by the caller, incl. encode/decode", **data, "peer_raw_zmq": peer}
+           "round trip seen by the caller, incl. encode/decode; raw and ours over ipc/tcp "
+           "alternate call by call", **data, "peer_raw_zmq": peer}
     ns.out.parent.mkdir(parents=True, exist_ok=True)
     ns.out.write_text(json.dumps(doc, indent=1))
     for r in data["results"]:
         print(f"{r['transport']:>8} {r['bytes']:>9} B  {r['rtt_us_median']:>9.1f} us"
               f"  [{r['rtt_us_min']:.1f}, {r['rtt_us_max']:.1f}]"
-              + (f"  x{r['ratio_to_raw']:.2f} raw" if "ratio_to_raw" in r else ""))
+              + (f"  x{r['ratio_to_raw']:.2f} raw [{r['ratio_min']:.2f}, {r['ratio_max']:.2f}]"
+                 if "ratio_to_raw" in r else ""))
     print(f"wrote {ns.out}")
     return 0
 
