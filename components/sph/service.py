@@ -32,7 +32,7 @@ from .solver import Solver
 from .store import BUFFER, FLUID, WALL
 
 EXTRA_FIELDS = ("k", "epsilon", "eps", "nu_t", "gamma")
-CHECKPOINT_FORMAT = 1
+CHECKPOINT_FORMAT = 2    # 2: with the open boundary's state
 
 
 class SPHService(ParticleModelService):
@@ -136,14 +136,22 @@ class SPHService(ParticleModelService):
         s = self._s()
         return {"format": CHECKPOINT_FORMAT, "t": s.t, "step": s.step_count, "dt": s.dt,
                 "mass0": s.mass0, "created": s.created, "deleted": s.deleted,
-                "stats": dict(s.stats), "store": s.store.state()}
+                "stats": dict(s.stats), "store": s.store.state(),
+                "open_boundary": s.boundary.state() if s.boundary is not None else None}
 
     def restore(self, state: dict[str, Any]) -> None:
         s = self._s()
         if state.get("format") != CHECKPOINT_FORMAT:
             raise ValueError(f"restore: checkpoint format {state.get('format')!r}, expected "
                              f"{CHECKPOINT_FORMAT}")
+        ob = state.get("open_boundary")
+        if (ob is None) != (s.boundary is None):
+            raise ValueError("restore: the checkpoint was made "
+                             f"{'without' if ob is None else 'with'} an open boundary, this "
+                             f"scene has {'one' if s.boundary is not None else 'none'}")
         s.restore(state)
+        if s.boundary is not None:
+            s.boundary.restore(ob)
 
     def _n_active(self) -> int:
         st = self._s().store

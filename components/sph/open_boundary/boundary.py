@@ -301,6 +301,42 @@ class OpenBoundary:
         flux = float(self.driven.window[1] - self.driven.window[3])
         return {"t": tc, "eta": eta, "eta_surface": eta_s, "u_alpha": ua, "mass_flux": flux}
 
+    # -- restart (ParticleModel.checkpoint / restore) ---------------------------------
+    def state(self) -> dict:
+        """What a restart needs beyond the particles: each zone's level (and an absorbing
+        outlet's running mean), its window and total counters, the window sums of the
+        returned state and the driving window's data. Copies."""
+        zones = [{"name": z.name, "level": z.level, "level_ref": z.level_ref,
+                  "u_mean": z.u_mean, "window": z.window.copy(), "total": z.total.copy()}
+                 for z in self.zones]
+        d = self.drive
+        drive = None if d is None else {"t": d.t.copy(), "eta": d.eta.copy(), "u": d.u.copy(),
+                                        "w": d.w.copy(), "windows": d.windows}
+        return {"zones": zones, "acc": self.acc.copy(), "acc_t0": self.acc_t0, "drive": drive}
+
+    def restore(self, state: dict) -> None:
+        """Load :meth:`state`; refuses one of a boundary with other zones."""
+        names = [z["name"] for z in state["zones"]]
+        if names != [z.name for z in self.zones]:
+            raise ValueError(f"restore: the checkpoint's open-boundary zones {names} are not "
+                             f"this scene's {[z.name for z in self.zones]}")
+        if (state["drive"] is None) != (self.drive is None):
+            raise ValueError("restore: the checkpoint's open boundary and this scene's differ "
+                             "in whether a buffer is driven (sph.left = 'open')")
+        for z, zs in zip(self.zones, state["zones"], strict=True):
+            z.level, z.level_ref, z.u_mean = (float(zs[k]) for k in ("level", "level_ref",
+                                                                     "u_mean"))
+            z.window[:] = np.asarray(zs["window"], dtype=float)
+            z.total[:] = np.asarray(zs["total"], dtype=float)
+        self.acc[:] = np.asarray(state["acc"], dtype=float)
+        self.acc_t0 = float(state["acc_t0"])
+        d, ds = self.drive, state["drive"]
+        if d is not None:
+            d.t, d.eta = (np.array(ds[k], dtype=float) for k in ("t", "eta"))
+            d.u, d.w = (np.ascontiguousarray(np.array(ds[k], dtype=float)) for k in ("u", "w"))
+            d.windows = int(ds["windows"])
+        self._resize()
+
     # -- queries -----------------------------------------------------------------------
     def domain_info(self) -> dict:
         if self.drive is None:

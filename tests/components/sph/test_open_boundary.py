@@ -263,3 +263,56 @@ def test_service_drives_the_open_boundary():
     with pytest.raises(ValueError, match="BoundaryData.u"):
         svc.impose_boundary(BoundaryData(t=np.array([0.06, 0.08]), eta=np.zeros(2),
                                          u=np.zeros((2, npt + 1)), w=np.zeros((2, npt))))
+
+
+def test_checkpoint_restores_the_open_boundary():
+    """A restart continues bit-identically through an open boundary, without a new
+    impose_boundary: the driving window, the absorbing outlet's level and running mean,
+    the returned state's window sums and the mass counters are in the checkpoint."""
+    from broker import wire
+    from components.sph.service import SPHService
+    from interfaces.particle_model import BoundaryData
+
+    dr = H / 8
+    scene = {"scene": {"g": 9.81}, "bathymetry": {"points": [[-1.0, -H], [2.0, -H]]},
+             "sph": {"x0": 0.0, "x1": 0.5, "dr": dr, "c0": 14.0, "z1": 0.12, "left": "open",
+                     "right": "outlet", "outlet_absorb_time": 0.5, "slip": "free-slip",
+                     "fluid": [{"box": [0.0, -H, 0.5, 0.0]}]}}
+
+    def window(svc, k, npt, t_end=None):
+        t0, t1 = 0.02 * k, 0.02 * (k + 1)
+        tt = np.array([t0, t1])
+        u = 0.15 * np.sin(2 * np.pi * tt / 0.3)
+        svc.impose_boundary(BoundaryData(t=tt, eta=0.01 * np.sin(2 * np.pi * tt / 0.3),
+                                         u=np.repeat(u[:, None], npt, 1), w=np.zeros((2, npt))))
+        svc.advance(t1 if t_end is None else t_end)
+
+    a = SPHService()
+    npt = a.setup(scene).boundary_x.size
+    for k in range(8):
+        window(a, k, npt)
+    window(a, 8, npt, t_end=0.17)                   # mid-window
+    ck = wire.decode(wire.encode({"ck": a.checkpoint()}))["ck"]
+    a.advance(0.18)
+    window(a, 9, npt)
+    b = SPHService()
+    b.setup(scene)
+    b.restore(ck)
+    b.advance(0.18)                                 # the restored window's data drive it
+    window(b, 9, npt)
+    pa, pb = a.particles(), b.particles()
+    for f in ("x", "z", "u", "w", "pressure", "density"):
+        assert np.array_equal(getattr(pa, f), getattr(pb, f)), f
+    sa, sb = a.interface_state(), b.interface_state()
+    assert [getattr(sa, f) for f in ("t", "eta", "eta_surface", "u_alpha", "mass_flux")] == \
+        [getattr(sb, f) for f in ("t", "eta", "eta_surface", "u_alpha", "mass_flux")]
+    da, db = a.diagnostics()["open_boundary"], b.diagnostics()["open_boundary"]
+    for zone in ("inlet", "outlet"):
+        assert da[zone]["total"] == db[zone]["total"] and da[zone]["level"] == db[zone]["level"]
+    assert da["inlet"]["total"]["to_fluid"] > 0 and da["inlet"]["total"]["to_buffer"] > 0
+
+    wall_only = {**scene, "sph": {**scene["sph"], "left": "wall", "right": "wall"}}
+    c = SPHService()
+    c.setup(wall_only)
+    with pytest.raises(ValueError, match="with an open boundary, this scene has none"):
+        c.restore(ck)
