@@ -6,8 +6,9 @@ and its radial derivative dW/dr = -5 q 7/(4 pi h^3) (1 - q/2)^3, so that
 
     grad_i W_ij = F_ij (x_i - x_j),   F_ij = (dW/dr) / r = -35 / (4 pi h^4) (1 - q/2)^3,
 
-a form with no division by r (finite at r = 0, <= 0 everywhere). ``h_over_dr`` = 1.3 gives
-about 21 particles inside the support of a square lattice (pi (2.6)^2).
+a form with no division by r (finite at r = 0, <= 0 everywhere). The default ``h_over_dr``
+= 2.0 gives about 50 particles inside the support of a square lattice (pi 4^2); 1.3 gives
+about 21, too few for waves (params.DEFAULT_H_OVER_DR).
 """
 
 from __future__ import annotations

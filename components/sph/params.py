@@ -39,6 +39,15 @@ MODEL_KEYS: dict[str, tuple[str, bool, tuple[str, str]]] = {
 }
 
 
+# Smoothing length over particle spacing. 2.0 (Wendland C2, support 4 dr, ~50 neighbours):
+# with 1.3 (~21 neighbours, the default until 2026-12-18) the gravest sloshing mode of a
+# closed tank ran 4-6 % fast and lost half its amplitude in four periods at h/dr 12, 25 and
+# 50 alike -- an error that does not shrink with dr -- and an Airy wave from the open
+# boundary fell 8 % behind per wavelength; with 2.0 the frequency is within 1 % and the
+# Airy phase lag stays constant (docs/results/sph.md, "Standing wave").
+DEFAULT_H_OVER_DR = 2.0
+
+
 @dataclass(frozen=True)
 class SPHParams:
     x0: float = 0.0
@@ -47,7 +56,7 @@ class SPHParams:
     c0: float = 20.0
     rho0: float = 1000.0
     g: float = 9.81
-    h_over_dr: float = 1.3
+    h_over_dr: float = DEFAULT_H_OVER_DR
     kernel: str = KERNEL_NAME
     walls: str = "dummy"
     slip: str = "no-slip"
@@ -115,8 +124,8 @@ def params_from_scene(scene: dict, check: bool = True) -> SPHParams:
     sc = scene.get("scene", {})
     kw: dict[str, Any] = {}
     for key, default in (("x0", 0.0), ("x1", 2.5), ("dr", 0.01), ("c0", 20.0),
-                         ("rho0", 1000.0), ("h_over_dr", 1.3), ("alpha", 0.02), ("nu", 1e-6),
-                         ("delta", 0.1), ("cfl", 0.25), ("z1", 0.3),
+                         ("rho0", 1000.0), ("h_over_dr", DEFAULT_H_OVER_DR), ("alpha", 0.02),
+                         ("nu", 1e-6), ("delta", 0.1), ("cfl", 0.25), ("z1", 0.3),
                          ("density_tolerance", 0.1), ("dt_min_ratio", 1e-3)):
         kw[key] = _num(s, key, default, "sph")
     kw["g"] = _num(sc, "g", 9.81, "scene")
@@ -217,7 +226,8 @@ def check_params(p: SPHParams) -> list[str]:
     if p.g < 0:
         e.append(f"scene.g={p.g}: must be >= 0")
     if not 1.0 <= p.h_over_dr <= 2.5:
-        e.append(f"sph.h_over_dr={p.h_over_dr}: expected 1.0 .. 2.5 (1.3 gives ~21 neighbours)")
+        e.append(f"sph.h_over_dr={p.h_over_dr}: expected 1.0 .. 2.5 (the default "
+                 f"{DEFAULT_H_OVER_DR} gives ~50 neighbours)")
     if not 0 < p.cfl <= 0.5:
         e.append(f"sph.cfl={p.cfl}: expected 0 < cfl <= 0.5")
     if p.alpha < 0 or p.nu < 0 or p.delta < 0:

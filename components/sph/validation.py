@@ -102,6 +102,60 @@ def fit_shift(Ts: np.ndarray, Zs: np.ndarray) -> dict:
     return {"dT": best[0], "err_shifted": best[1], "lead_unshifted": lead}
 
 
+def standing_wave_scene(n_depth: int, h: float = 0.5, length: float = 1.0,
+                        h_over_dr: float | None = None) -> dict:
+    """Closed tank, still water h deep; ``h_over_dr`` None keeps the scene default."""
+    sph = {"x0": 0.0, "x1": length, "dr": h / n_depth, "c0": 20.0, "z1": 0.3 * h,
+           "walls": "dummy", "viscosity": "artificial", "alpha": 0.02, "slip": "free-slip",
+           "fluid": [{"box": [0.0, -h, length, 0.0]}]}
+    if h_over_dr is not None:
+        sph["h_over_dr"] = h_over_dr
+    return {"scene": {"g": 9.81},
+            "bathymetry": {"points": [[-1.0, -h], [length + 1.0, -h]]}, "sph": sph}
+
+
+def standing_wave(n_depth: int = 12, h_over_dr: float | None = None, periods: float = 4.0,
+                  a: float = 0.01, h: float = 0.5, length: float = 1.0) -> dict:
+    """The gravest sloshing mode of a closed tank, linear (a/h = 0.02, kh = pi h / length):
+    started from still water with the mode's velocity field, eta = a cos(kx) sin(wt) with
+    omega^2 = g k tanh(kh), k = pi / length (potential theory). Measures the frequency
+    (least-squares fit of a sinusoid, scanning omega) and the amplitude in the first and
+    last period, from the antisymmetric part of the surface at x = 0.2 and length - 0.2.
+    """
+    s = Solver(params_from_scene(standing_wave_scene(n_depth, h, length, h_over_dr)))
+    k = math.pi / length
+    om = math.sqrt(9.81 * k * math.tanh(k * h))
+    st = s.store
+    n = st.n
+    fl = st.kind[:n] == 0
+    x, z = st["x"][:n][fl], st["z"][:n][fl]
+    st["u"][:n][fl] = -a * om * np.cosh(k * (z + h)) / math.sinh(k * h) * np.sin(k * x)
+    st["w"][:n][fl] = a * om * np.sinh(k * (z + h)) / math.sinh(k * h) * np.cos(k * x)
+    probe = Probe(s)
+    xg = np.array([0.2, length - 0.2])
+    T = 2 * math.pi / om
+    ts, ys = [], []
+    while s.t < periods * T - 1e-9:
+        s.advance(s.t + 0.01)
+        e = probe.eta(xg)
+        ts.append(s.t)
+        ys.append(0.5 * (e[0] - e[1]))
+    t, y = np.array(ts), np.array(ys)
+    best = (math.inf, om)
+    for w in np.linspace(0.85 * om, 1.15 * om, 1501):
+        M = np.c_[np.sin(w * t), np.cos(w * t), np.ones_like(t)]
+        c = np.linalg.lstsq(M, y, rcond=None)[0]
+        r = float(np.sum((M @ c - y) ** 2))
+        if r < best[0]:
+            best = (r, float(w))
+    a_g = a * math.cos(k * xg[0])
+    return {"n_depth": n_depth, "h_over_dr": s.p.h_over_dr, "particles": int(n),
+            "omega_theory": om, "omega_ratio": best[1] / om,
+            "amp_first": float(np.abs(y[t <= T]).max() / a_g),
+            "amp_last": float(np.abs(y[t >= (periods - 1) * T]).max() / a_g),
+            "t": t.tolist(), "y": (y / a_g).tolist()}
+
+
 def poiseuille_scene(n: int, h_over_dr: float, H=1e-3, nu=1e-6, F=1e-4) -> dict:
     dr = H / n
     Lx, ext = 10 * dr, 10 * dr

@@ -14,6 +14,7 @@ import time
 import numpy as np
 
 from ..diagnostics import Probe
+from ..params import DEFAULT_H_OVER_DR
 from . import cases as C
 
 H, KH, A = 0.2, 1.0, 0.01
@@ -24,7 +25,8 @@ def setup(n_depth: int, sigma: float = 20.0, mode: str = "extrapolated"):
     L = 2 * math.pi / k
     omega = math.sqrt(9.81 * k * math.tanh(k * H))
     length = round((1.5 * L + 1.0 * L) / (H / n_depth)) * (H / n_depth)
-    p = C.channel_params(H=H, n_depth=n_depth, length=length, right="wall", c0=15.0)
+    p = C.channel_params(H=H, n_depth=n_depth, length=length, right="wall", c0=15.0,
+                         h_over_dr=DEFAULT_H_OVER_DR)
     s = C.make(p, damping_length=1.0 * L, damping_sigma=sigma, buffer_density=mode)
     xb = p.x0 - 0.5 * s.boundary.driven.D
     T = 2 * math.pi / omega

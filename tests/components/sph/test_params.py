@@ -18,7 +18,7 @@ def test_defaults_and_values():
     minimal = {"sph": {"fluid": [{"box": [0.0, -0.5, 1.0, 0.0]}]},
                "bathymetry": {"points": [[-1.0, -0.5], [3.0, -0.5]]}}
     q = params_from_scene(minimal)
-    assert (q.dr, q.c0, q.h_over_dr, q.viscosity) == (0.01, 20.0, 1.3, "artificial")
+    assert (q.dr, q.c0, q.h_over_dr, q.viscosity) == (0.01, 20.0, 2.0, "artificial")
     assert check_scene(minimal) == []
 
 

@@ -171,3 +171,28 @@ def test_dam_break_energy_budget():
         assert e["mass"] == pytest.approx(e0["mass"], rel=1e-13)
     assert e["kinetic"] > 0.4 * e0["potential"]
     assert e["total"] > 0.97 * e0["total"]
+
+
+def check_standing_wave(n_depth: int, amp_min: float):
+    from components.sph.validation import standing_wave
+
+    r = standing_wave(n_depth)          # the scene default h/dr
+    print(f"\n[standing wave] h/dr={r['h_over_dr']} n_depth={n_depth} omega/omega_th="
+          f"{r['omega_ratio']:.4f} amplitude first/last period {r['amp_first']:.3f} "
+          f"{r['amp_last']:.3f}")
+    assert abs(r["omega_ratio"] - 1.0) < 0.015, r["omega_ratio"]
+    assert 0.95 < r["amp_first"] < 1.05, r["amp_first"]
+    assert r["amp_last"] > amp_min, r["amp_last"]
+
+
+def test_standing_wave_frequency_coarse():
+    """Gravest sloshing mode of a closed tank (h = 0.5 m, 1 m long, a/h = 0.02), linear
+    theory omega^2 = g k tanh(kh): frequency within 1.5 %, amplitude after four periods
+    above 0.75 of the start (artificial viscosity alone takes ~20 % here). Measured at the
+    default h/dr = 2.0: +/-0.3 % and 0.84; at h/dr = 1.3 it was +4.2 % and 0.49."""
+    check_standing_wave(12, 0.75)
+
+
+@pytest.mark.slow
+def test_standing_wave_frequency_h_over_25():
+    check_standing_wave(25, 0.85)
