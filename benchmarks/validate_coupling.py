@@ -7,7 +7,9 @@ Checks (issue: coupled runs end to end):
 - one-way vs the wave model alone over the whole flume: before the wall's reflection
   returns, the SPH gauge at x = 0.5 m agrees within 10 % of H (RMS);
 - with the wall at x = 2.5 m, a wave-model gauge (x = -2 m) against the wave model alone
-  with the same wall: two-way RMS error < 10 % of H over 10 periods, below one-way's;
+  with the same wall: two-way RMS error < 10 % of H over 10 periods, below one-way's --
+  at the seed's H = 0.12 m and at a linear H = 0.03 m (where both models describe the
+  same reflected wave);
 - implicit converges in <= 5 iterations per window;
 - two-way runs with both feedback kinds: coupling.feedback = characteristic (the scene's)
   and state (the earlier Dirichlet end);
@@ -35,6 +37,11 @@ from wavecouple.plots import read_gauges  # noqa: E402
 from wavecouple.scene import load  # noqa: E402
 
 H, T = 0.12, 1.2
+H_LINEAR = 0.03            # a/h = 0.03: the linear check of the two-way feedback
+# one-way with the wall: the wave model runs on past the interface into a sponge
+ONE_WAY_WALL = ["coupling.mode=one-way", "boussinesq.right=sponge", "boussinesq.x1=3.0",
+                "boussinesq.nx=325", "boussinesq.sponge.right=3.0",
+                "bathymetry.points=[[-10.0,-0.5],[3.0,-0.5]]"]
 
 
 def coarse(dr: float) -> list[str]:
@@ -50,11 +57,11 @@ def gauge(out: Path, name: str) -> tuple[np.ndarray, np.ndarray]:
     return t, g[name]
 
 
-def compare(a: Path, b: Path, name: str, t0: float, t1: float) -> float:
+def compare(a: Path, b: Path, name: str, t0: float, t1: float, height: float = H) -> float:
     ta, ya = gauge(a, name)
     tb, yb = gauge(b, name)
     m = (ta >= t0) & (ta <= t1)
-    return rms(ya[m] - np.interp(ta[m], tb, yb)) / H
+    return rms(ya[m] - np.interp(ta[m], tb, yb)) / height
 
 
 def run(config: str, out: Path, overrides: list[str], transport: str = "ipc") -> dict:
@@ -84,11 +91,7 @@ def main(argv: list[str] | None = None) -> int:
         "bsq_wall": run("flat_bottom_bsq_wall.toml", out / "bsq_wall", dur),
         "one_way": run("flat_bottom.toml", out / "one_way", dur + coarse(ns.dr)),
         "one_way_wall": run("flat_bottom_two_way.toml", out / "one_way_wall",
-                            dur + coarse(ns.dr) + ["coupling.mode=one-way",
-                                                   "boussinesq.right=sponge",
-                                                   "boussinesq.x1=3.0", "boussinesq.nx=325",
-                                                   "boussinesq.sponge.right=3.0",
-                                                   "bathymetry.points=[[-10.0,-0.5],[3.0,-0.5]]"]),
+                            dur + coarse(ns.dr) + ONE_WAY_WALL),
         "two_way": run("flat_bottom_two_way.toml", out / "two_way", dur + coarse(ns.dr)),
         "two_way_state": run("flat_bottom_two_way.toml", out / "two_way_state",
                              dur + coarse(ns.dr) + ["coupling.feedback=state"]),
@@ -96,6 +99,16 @@ def main(argv: list[str] | None = None) -> int:
                         [f"scene.duration={ns.implicit_duration}", "coupling.mode=implicit"]
                         + coarse(ns.dr)),
     }
+    # the same wall comparison at a linear height, where the weakly nonlinear wave model and
+    # the fully nonlinear SPH describe the same wave (at H = 0.12 m the wall's standing wave
+    # reaches H/h ~ 0.5 and the two models' reflected waves differ in their own physics)
+    lin = [f"waves.height={H_LINEAR}"]
+    runs["bsq_wall_linear"] = run("flat_bottom_bsq_wall.toml", out / "bsq_wall_linear",
+                                  dur + lin)
+    runs["two_way_linear"] = run("flat_bottom_two_way.toml", out / "two_way_linear",
+                                 dur + coarse(ns.dr) + lin)
+    runs["one_way_wall_linear"] = run("flat_bottom_two_way.toml", out / "one_way_wall_linear",
+                                      dur + coarse(ns.dr) + lin + ONE_WAY_WALL)
     # reflection of the wall back at x = 0.5: front speed c_g = 1.10 m/s (kh = 1.53)
     cg = 1.10
     t_front = (0.5 - (-6.5)) / cg
@@ -111,6 +124,13 @@ def main(argv: list[str] | None = None) -> int:
     res["one_way_vs_bsq_wall_gm2"] = compare(out / "one_way_wall", out / "bsq_wall", "g_m2",
                                              t0, t1)
     res["last_10_periods_s"] = [t0, t1]
+    res["H_linear"] = H_LINEAR
+    for name, a in (("two_way_linear", "two_way_linear"),
+                    ("one_way_linear", "one_way_wall_linear")):
+        res[f"{name}_vs_bsq_wall_gm2"] = compare(out / a, out / "bsq_wall_linear", "g_m2", t0,
+                                                 t1, H_LINEAR)
+    res["two_way_linear_vs_bsq_wall_gm2_before_reflection"] = compare(
+        out / "two_way_linear", out / "bsq_wall_linear", "g_m2", t0, 12.0, H_LINEAR)
     ti = min(t1, ns.implicit_duration)
     if ti > t0 + T:                        # the implicit run reaches into the same window
         res["implicit_vs_bsq_wall_gm2"] = compare(out / "implicit", out / "bsq_wall", "g_m2",
