@@ -7,7 +7,12 @@ fluid neighbours f (Shepard sums, W_wf = W(r_w - r_f)):
     p_w   = [sum_f p_f W_wf + (g - a_w) . sum_f rho_f (r_w - r_f) W_wf] / sum_f W_wf
     rho_w = rho0 (1 + p_w / B)^(1/xi)                        (inverse Tait)
 
-(Adami's eq. 27 with a_w = 0 for fixed walls). The velocity viscous terms see, ``(ut, wt)``:
+(Adami's eq. 27 with a_w = 0 for fixed walls), with p_w >= 0: a wall particle above the
+water line sees fluid below it, and the hydrostatic term then makes p_w negative -- a wall
+that pulls the fluid in. With h/dr = 2.0 (wall particles up to 4 dr above the surface see
+fluid) a standing wave at a vertical wall pulled a surface particle through it (seed case
+A, one-way with the wall, dr = 0.02, t = 14 s); clamping p_w at 0 removes the suction and
+leaves every submerged wall particle as it was. The velocity viscous terms see, ``(ut, wt)``:
 
 * no-slip: ``2 v_wall - v(m_w)``, v(m_w) the fluid velocity interpolated to first order
   (linear moving least squares over the fluid neighbours) at the mirror image m_w of the
@@ -80,6 +85,8 @@ def adami_walls(n, nbr_start, nbr_j, wij, fij, kind, x, z, u, w, m, xm, zm, grid
             sv += w[j] * wk
         if sw > 0.0:
             pw = sp / sw
+            if pw < 0.0:          # no suction: see the module notes
+                pw = 0.0
             p[i] = pw
             rho[i] = density_of(pw, rho0, B, xi)
             uf = su / sw
