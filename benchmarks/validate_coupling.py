@@ -129,8 +129,10 @@ def main(argv: list[str] | None = None) -> int:
                     ("one_way_linear", "one_way_wall_linear")):
         res[f"{name}_vs_bsq_wall_gm2"] = compare(out / a, out / "bsq_wall_linear", "g_m2", t0,
                                                  t1, H_LINEAR)
+    t_back_m2 = (2.5 - (-6.5)) / cg + (2.5 - (-2.0)) / cg     # the wall's echo at x = -2 m
     res["two_way_linear_vs_bsq_wall_gm2_before_reflection"] = compare(
-        out / "two_way_linear", out / "bsq_wall_linear", "g_m2", t0, 12.0, H_LINEAR)
+        out / "two_way_linear", out / "bsq_wall_linear", "g_m2", min(t0, t_back_m2 - 4 * T),
+        t_back_m2, H_LINEAR)
     ti = min(t1, ns.implicit_duration)
     if ti > t0 + T:                        # the implicit run reaches into the same window
         res["implicit_vs_bsq_wall_gm2"] = compare(out / "implicit", out / "bsq_wall", "g_m2",

@@ -7,12 +7,16 @@ fluid neighbours f (Shepard sums, W_wf = W(r_w - r_f)):
     p_w   = [sum_f p_f W_wf + (g - a_w) . sum_f rho_f (r_w - r_f) W_wf] / sum_f W_wf
     rho_w = rho0 (1 + p_w / B)^(1/xi)                        (inverse Tait)
 
-(Adami's eq. 27 with a_w = 0 for fixed walls), with p_w >= 0: a wall particle above the
-water line sees fluid below it, and the hydrostatic term then makes p_w negative -- a wall
-that pulls the fluid in. With h/dr = 2.0 (wall particles up to 4 dr above the surface see
-fluid) a standing wave at a vertical wall pulled a surface particle through it (seed case
-A, one-way with the wall, dr = 0.02, t = 14 s); clamping p_w at 0 removes the suction and
-leaves every submerged wall particle as it was. The velocity viscous terms see, ``(ut, wt)``:
+(Adami's eq. 27 with a_w = 0 for fixed walls), with one limit: p_w is never below the
+fluid's own pressure average sum_f p_f W_wf / sum_f W_wf when that is negative, nor below 0
+otherwise. A wall particle above the water line sees fluid below it, and the body-force
+term then makes p_w negative -- a wall that pulls the fluid in. With h/dr = 2.0 (wall
+particles up to 4 dr above the surface see fluid) a standing wave at a vertical wall pulled
+a surface particle through it (seed case A, one-way with the wall, dr = 0.02, t = 14 s).
+The limit removes only that suction: tension the fluid itself carries (confined flows
+without gravity) still reaches the wall, and where p_w >= 0 nothing changes.
+
+The velocity viscous terms see, ``(ut, wt)``:
 
 * no-slip: ``2 v_wall - v(m_w)``, v(m_w) the fluid velocity interpolated to first order
   (linear moving least squares over the fluid neighbours) at the mirror image m_w of the
@@ -72,6 +76,7 @@ def adami_walls(n, nbr_start, nbr_j, wij, fij, kind, x, z, u, w, m, xm, zm, grid
             continue
         sw = 0.0
         sp = 0.0
+        sp0 = 0.0
         su = 0.0
         sv = 0.0
         for k in range(nbr_start[i], nbr_start[i + 1]):
@@ -81,12 +86,13 @@ def adami_walls(n, nbr_start, nbr_j, wij, fij, kind, x, z, u, w, m, xm, zm, grid
             wk = wij[k]
             sw += wk
             sp += (p[j] + rho[j] * (gx * (x[i] - x[j]) + gz * (z[i] - z[j]))) * wk
+            sp0 += p[j] * wk
             su += u[j] * wk
             sv += w[j] * wk
         if sw > 0.0:
             pw = sp / sw
-            if pw < 0.0:          # no suction: see the module notes
-                pw = 0.0
+            if pw < 0.0:          # no suction from the body-force term: module notes
+                pw = min(max(pw, sp0 / sw), 0.0) if sp0 < 0.0 else 0.0
             p[i] = pw
             rho[i] = density_of(pw, rho0, B, xi)
             uf = su / sw

@@ -41,10 +41,10 @@ MODEL_KEYS: dict[str, tuple[str, bool, tuple[str, str]]] = {
 
 # Smoothing length over particle spacing. 2.0 (Wendland C2, support 4 dr, ~50 neighbours):
 # with 1.3 (~21 neighbours, the default until 2026-12-18) the gravest sloshing mode of a
-# closed tank ran 4-6 % fast and lost half its amplitude in four periods at h/dr 12, 25 and
-# 50 alike -- an error that does not shrink with dr -- and an Airy wave from the open
-# boundary fell 8 % behind per wavelength; with 2.0 the frequency is within 1 % and the
-# Airy phase lag stays constant (docs/results/sph.md, "Standing wave").
+# closed tank ran 4-6 % fast and lost half its amplitude in four periods at 12, 25 and
+# 50 particles per depth alike -- an error that does not shrink with dr -- and an Airy
+# wave from the open boundary fell 8 % behind per wavelength; with 2.0 the frequency is
+# within 1 % and the Airy phase lag stays constant (docs/results/sph.md, "Standing wave").
 DEFAULT_H_OVER_DR = 2.0
 
 

@@ -149,6 +149,8 @@ class SPHService(ParticleModelService):
             raise ValueError("restore: the checkpoint was made "
                              f"{'without' if ob is None else 'with'} an open boundary, this "
                              f"scene has {'one' if s.boundary is not None else 'none'}")
+        if s.boundary is not None:
+            s.boundary.check_state(ob)          # before anything is changed
         s.restore(state)
         if s.boundary is not None:
             s.boundary.restore(ob)

@@ -314,8 +314,8 @@ class OpenBoundary:
                                         "w": d.w.copy(), "windows": d.windows}
         return {"zones": zones, "acc": self.acc.copy(), "acc_t0": self.acc_t0, "drive": drive}
 
-    def restore(self, state: dict) -> None:
-        """Load :meth:`state`; refuses one of a boundary with other zones."""
+    def check_state(self, state: dict) -> None:
+        """ValueError unless ``state`` (from :meth:`state`) fits this boundary."""
         names = [z["name"] for z in state["zones"]]
         if names != [z.name for z in self.zones]:
             raise ValueError(f"restore: the checkpoint's open-boundary zones {names} are not "
@@ -323,6 +323,18 @@ class OpenBoundary:
         if (state["drive"] is None) != (self.drive is None):
             raise ValueError("restore: the checkpoint's open boundary and this scene's differ "
                              "in whether a buffer is driven (sph.left = 'open')")
+        d, ds = self.drive, state["drive"]
+        if d is not None:
+            nz = d.z.size
+            for k in ("u", "w"):
+                shape = np.shape(ds[k])
+                if len(shape) != 2 or shape[1] != nz:
+                    raise ValueError(f"restore: the checkpoint's driving profile {k} has shape "
+                                     f"{shape}, this scene's buffer has {nz} profile points")
+
+    def restore(self, state: dict) -> None:
+        """Load :meth:`state` (checked by :meth:`check_state` first)."""
+        self.check_state(state)
         for z, zs in zip(self.zones, state["zones"], strict=True):
             z.level, z.level_ref, z.u_mean = (float(zs[k]) for k in ("level", "level_ref",
                                                                      "u_mean"))

@@ -25,8 +25,9 @@ def channel_params(H: float = 0.2, n_depth: int = 10, length: float = 1.0,
 
     ``h_over_dr`` 1.3, not the scene default 2.0: the through-flow tests run 10 particles
     deep, where a support of 4 dr would span 40 % of the depth (with 2.0 their velocity
-    profile leaves the 3 % band: 1.10 U at the surface, 0.95 U at the bed). The wave cases
-    pass the default (``params.DEFAULT_H_OVER_DR``)."""
+    profile leaves the 3 % band: 1.10 U at the surface, 0.95 U at the bed; the tank-filling
+    error rises from 6.7 % to 8.3 % of a). ``airy_run`` passes the default
+    (``params.DEFAULT_H_OVER_DR``)."""
     dr = H / n_depth
     c = c0 if c0 is not None else 10.0 * math.sqrt(9.81 * H)
     base = dict(x0=0.0, x1=length, dr=dr, c0=c, z1=max(0.6 * H, eta0 + 0.4 * H),

@@ -311,6 +311,14 @@ def test_checkpoint_restores_the_open_boundary():
         assert da[zone]["total"] == db[zone]["total"] and da[zone]["level"] == db[zone]["level"]
     assert da["inlet"]["total"]["to_fluid"] > 0 and da["inlet"]["total"]["to_buffer"] > 0
 
+    taller = {**scene, "sph": {**scene["sph"], "z1": 0.2}}    # more profile points
+    d = SPHService()
+    d.setup(taller)
+    before = d.particles().x.copy()
+    with pytest.raises(ValueError, match="driving profile u has shape"):
+        d.restore(ck)
+    assert np.array_equal(d.particles().x, before)          # refused before any change
+
     wall_only = {**scene, "sph": {**scene["sph"], "left": "wall", "right": "wall"}}
     c = SPHService()
     c.setup(wall_only)
