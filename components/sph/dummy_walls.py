@@ -91,8 +91,7 @@ def adami_walls(n, nbr_start, nbr_j, wij, fij, kind, x, z, u, w, m, xm, zm, grid
             sv += w[j] * wk
         if sw > 0.0:
             pw = sp / sw
-            if pw < 0.0:          # no suction from the body-force term: module notes
-                pw = min(max(pw, sp0 / sw), 0.0) if sp0 < 0.0 else 0.0
+            pw = max(pw, min(sp0 / sw, 0.0))   # no body-force suction: module notes
             p[i] = pw
             rho[i] = density_of(pw, rho0, B, xi)
             uf = su / sw

@@ -66,28 +66,23 @@ def polygon_self_intersects(pts) -> bool:
 MIN_GAP_DR = 3.0    # water between two walls needs this many spacings (2.5 failed: case B)
 
 
-def _point_segment(px: float, pz: float, a: tuple, b: tuple) -> float:
-    ax, az = a
-    dx, dz = b[0] - ax, b[1] - az
-    ll = dx * dx + dz * dz
-    t = 0.0 if ll == 0.0 else min(1.0, max(0.0, ((px - ax) * dx + (pz - az) * dz) / ll))
-    return math.hypot(px - ax - t * dx, pz - az - t * dz)
-
-
 def polyline_gap(a: list, a_closed: bool, b: list, b_closed: bool) -> float:
-    """Smallest distance between two polylines (0 where they touch or cross); setup-time
-    geometry, a few vertices each."""
+    """Smallest distance between two polylines (0 where they touch or cross): the closest
+    pair of two segments always has a vertex of one of them at one end, so it is the
+    nearest distance of either polyline's vertices to the other's segments."""
     def segs(pts: list, closed: bool) -> list:
         n = len(pts)
         return [(pts[k], pts[(k + 1) % n]) for k in range(n if closed else n - 1)]
 
+    sa, sb = segs(a, a_closed), segs(b, b_closed)
+    if any(_segments_cross(p0, p1, q0, q1) for p0, p1 in sa for q0, q1 in sb):
+        return 0.0
     best = math.inf
-    for p0, p1 in segs(a, a_closed):
-        for q0, q1 in segs(b, b_closed):
-            if _segments_cross(p0, p1, q0, q1):
-                return 0.0
-            best = min(best, _point_segment(*p0, q0, q1), _point_segment(*p1, q0, q1),
-                       _point_segment(*q0, p0, p1), _point_segment(*q1, p0, p1))
+    for pts, other in ((a, sb), (b, sa)):
+        v = np.asarray(pts, dtype=float)
+        seg = np.array([[*q0, *q1] for q0, q1 in other], dtype=float)
+        qx, qz = nearest_on_segments(v[:, 0], v[:, 1], seg)
+        best = min(best, float(np.hypot(qx - v[:, 0], qz - v[:, 1]).min()))
     return best
 
 
