@@ -28,7 +28,7 @@ def setup(n_depth: int, sigma: float = 20.0, mode: str = "extrapolated"):
     p = C.channel_params(H=H, n_depth=n_depth, length=length, right="wall", c0=15.0,
                          h_over_dr=DEFAULT_H_OVER_DR)
     s = C.make(p, damping_length=1.0 * L, damping_sigma=sigma, buffer_density=mode)
-    xb = p.x0 - 0.5 * s.boundary.driven.D
+    xb = float(s.boundary.boundary_x[0])  # where the boundary samples its driving state
     T = 2 * math.pi / omega
     state = C.airy(A, omega, H, xb, ramp=2 * T)
     return s, state, dict(k=k, L=L, omega=omega, T=T, xb=xb, length=length)

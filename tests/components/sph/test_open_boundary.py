@@ -247,7 +247,7 @@ def test_service_drives_the_open_boundary():
     info = svc.setup(scene)
     assert info.interface_x == 0.0
     assert info.boundary_x.shape == info.boundary_z.shape and info.boundary_x.size > 4
-    assert np.allclose(info.boundary_x, -3 * dr)  # buffer centre x0 - D/2
+    assert np.allclose(info.boundary_x, 0.0)  # the buffer's inner face x0 (its piston face)
     assert info.boundary_z[0] == pytest.approx(-H) and info.boundary_z[-1] >= 0.12
     npt = info.boundary_x.size
     for k in range(3):

@@ -109,7 +109,7 @@ def filling(periods: float, mode: str, T: float = 4.0, a: float = 0.02, nd: int 
     x1 = 0.44
     p = C.channel_params(H=H, n_depth=nd, length=x1, right="wall")
     s = C.make(p, buffer_density=mode, interface_column=4.0)
-    xb = -3 * dr
+    xb = float(s.boundary.boundary_x[0])  # the buffer's inner face x0
     om = 2 * math.pi / T
     k = C.airy_k(om, H)
     A = a / math.cos(k * (xb - x1))
@@ -153,16 +153,18 @@ def test_buffer_is_filled_up_to_the_imposed_eta(tank):
     assert np.all(gap > 0) and np.all(gap <= r["dr"] * 1.01), (gap.min(), gap.max())
 
 
-def test_tank_eta_tracks_imposed_within_5pct(tank, request):
-    """Target of the issue: |eta - eta_linear| <= 5 % of a next to the buffer (column
-    estimator, rms). Not met: the measured rms error is 6.7 % of a (dr = H/20)."""
-    request.applymarker(pytest.mark.xfail(strict=True, reason="rms error 6.7 % of a, see "
-                                          "docs/results/sph_open_boundary.md"))
+def test_tank_eta_tracks_imposed_within_5pct(tank):
+    """Target of the issue: |eta - eta_linear| <= 5 % of a next to the buffer (rms, one
+    period, dr = H/20). Measured 4.7 % (column estimator) and 4.1 % (SPH surface); the fitted
+    amplitude is 1.0125 a against 1.0119 a of the oracle. It was 6.7 % while the boundary
+    sampled its driving state at the buffer centre: the buffer moves as a piston, so it
+    pushed the flux u(x0 - 3 dr) = 1.06 u(x0) into the tank."""
     r = tank
     late = r["t"] > 0.25
-    err = np.sqrt(np.mean((r["eta"][late] - r["oracle"][late]) ** 2))
-    print("rms/a", err / r["a"])
-    assert err <= 0.05 * r["a"]
+    for key in ("eta", "eta_s"):
+        err = np.sqrt(np.mean((r[key][late] - r["oracle"][late]) ** 2))
+        print(key, "rms/a", err / r["a"])
+        assert err <= 0.05 * r["a"], (key, err / r["a"])
 
 
 def test_tank_eta_follows_imposed_phase_and_amplitude(tank):
