@@ -216,7 +216,12 @@ def plot(run_dir: Path = typer.Argument(..., help="a run's output folder"),
 @app.command("plan")
 def plan_cmd(scene: Path = typer.Argument(..., help="a coupled scene (TOML)"),
              margin: float = typer.Option(0.5, "--margin",
-                                          help="safety margin in local wavelengths"),
+                                          help="margin seaward of a breaking or wall limit, "
+                                               "in local wavelengths"),
+             evanescent: float = typer.Option(0.05, "--evanescent",
+                                              help="margin seaward of steep bathymetry or "
+                                                   "an obstacle: where the first evanescent "
+                                                   "mode has decayed to this fraction"),
              duration: float = typer.Option(None, "--duration",
                                             help="pre-run length (default: the scene's)"),
              set_: list[str] = typer.Option([], "--set", help="override KEY.SUB=VALUE")) -> None:
@@ -224,7 +229,7 @@ def plan_cmd(scene: Path = typer.Argument(..., help="a coupled scene (TOML)"),
     from wavecouple.study.plan import make_plan
 
     try:
-        p = make_plan(_load_scene(scene, set_), margin, duration)
+        p = make_plan(_load_scene(scene, set_), margin, duration, evanescent)
     except (ValueError, RuntimeError) as e:
         console.print(f"[red]error:[/red] {e}")
         raise typer.Exit(2) from None

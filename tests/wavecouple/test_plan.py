@@ -25,6 +25,31 @@ def test_coastal_protection_interface_is_seaward_of_slope_and_blocks() -> None:
     assert p.cost_ratio < 1.0
 
 
+def test_geometry_margin_is_the_evanescent_decay_length() -> None:
+    """Seaward of the 1/3 slope the margin is where the first evanescent mode of linear
+    theory is down to 5 %: k_1 solves omega^2 = -g k tan(k h) (checked here by its
+    residual, and against the deep-water bounds pi/2 < k_1 h < pi), d = ln 20 / k_1 ~ 0.49 m
+    at h = 0.465 m, T = 1.5 s -- which lands on the paper's hand-placed x = 10 m."""
+    import math
+
+    import pytest
+
+    from wavecouple.study.plan import evanescent_wavenumber
+
+    for T, h in ((1.5, 0.465), (0.6, 0.5), (8.0, 0.3)):
+        k = evanescent_wavenumber(T, h)
+        w = 2 * math.pi / T
+        assert abs(w * w + 9.81 * k * math.tan(k * h)) < 1e-8 * w * w
+        assert math.pi / 2 < k * h < math.pi
+    with pytest.raises(ValueError, match="depth"):
+        evanescent_wavenumber(1.5, 0.0)
+    p = make_plan(_scene("coastal_protection.toml"), duration=4.0)
+    k1 = evanescent_wavenumber(1.5, 0.465)
+    assert p.limit == "steep bathymetry" and "evanescent" in p.margin_rule
+    assert p.margin_m == pytest.approx(math.log(20) / k1, rel=1e-9)
+    assert 9.95 < p.interface_x < 10.05, p.text()
+
+
 def test_a_wave_too_steep_to_exist_needs_sph_from_its_source() -> None:
     # the seed's printed case A: H/L = 0.214 > the Miche limit: it breaks where it is made
     scene = _scene("flat_bottom_paper.toml")

@@ -9,7 +9,16 @@ for it: no wetting and drying) finds where the model leaves its range of validit
 - steep bathymetry (slope beyond ``max_slope``: Boussinesq models assume a mild slope);
 - obstacles (the wave model cannot represent a structure);
 - the shallow end of the pre-run, or the wall that ends the SPH domain.
-The interface goes ``margin_wavelengths`` local wavelengths seaward of the first of these.
+The interface goes seaward of the first of these by a margin that depends on why the model
+fails there:
+- a wave-scale limit (breaking, the Miche limit, the wall that ends SPH): breaking builds
+  up over a fraction of a wavelength and its onset moves with the wave groups, so the margin
+  is ``margin_wavelengths`` local wavelengths;
+- a local geometry (steep bathymetry, an obstacle): there the flow has vertical structure
+  the depth-averaged model lacks. Linear theory (e.g. Dean & Dalrymple, ch. 4) writes it as
+  the evanescent modes the abrupt geometry excites, which decay seaward as exp(-k_1 d) with
+  k_1 the first root of omega^2 = -g k tan(k h) (k_1 h between pi/2 and pi); the margin is
+  where that mode is down to ``evanescent_tolerance`` (5 %): d = ln(1/tol) / k_1.
 Cost is estimated as SPH particles x steps (same dt for every SPH layout) against full
 SPH from the wave source to the shore.
 """
@@ -30,6 +39,28 @@ from wavecouple.study.variants import airy_wavelength, coupled, depth_at, full_s
 MAX_SLOPE = 0.1
 BREAKING_H_OVER_H = 0.78         # depth-limited breaking (McCowan), measured on the pre-run
 SHALLOW_FRACTION = 0.10          # the pre-run stops where h < this x offshore depth
+EVANESCENT_TOLERANCE = 0.05      # geometry limits: margin where exp(-k_1 d) falls to this
+GEOMETRY_LIMITS = ("steep bathymetry", "obstacle")   # margins from evanescent decay
+
+
+def evanescent_wavenumber(period: float, depth: float, g: float = 9.81) -> float:
+    """First evanescent root k_1 of omega^2 = -g k tan(k h), k_1 h in (pi/2, pi).
+
+    y tan y + omega^2 h / g is increasing on (pi/2, pi), from -inf to omega^2 h / g > 0:
+    bisection to 1e-12."""
+    if period <= 0 or depth <= 0:
+        raise ValueError(f"evanescent_wavenumber: period={period} and depth={depth} must be > 0")
+    c = (2 * math.pi / period) ** 2 * depth / g
+    lo, hi = 0.5 * math.pi * (1 + 1e-12), math.pi
+    for _ in range(200):
+        mid = 0.5 * (lo + hi)
+        if mid * math.tan(mid) + c < 0:
+            lo = mid
+        else:
+            hi = mid
+        if hi - lo < 1e-12:
+            break
+    return 0.5 * (lo + hi) / depth
 
 
 @dataclass
@@ -39,6 +70,7 @@ class Plan:
     limit: str                              # what ends the wave model's validity
     reasons: dict[str, float | None] = field(default_factory=dict)
     margin_m: float = 0.0
+    margin_rule: str = ""
     particles_planned: float = math.nan
     particles_full_sph: float = math.nan
     pre_run_wall_s: float = math.nan
@@ -49,7 +81,7 @@ class Plan:
 
     def text(self) -> str:
         lines = [f"interface at x = {self.interface_x:.3f} m ({self.margin_m:.2f} m seaward "
-                 f"of {self.limit} at x = {self.limit_x:.3f} m)"]
+                 f"of {self.limit} at x = {self.limit_x:.3f} m; {self.margin_rule})"]
         for k, v in self.reasons.items():
             lines.append(f"  {k:<22} {'-' if v is None else f'x = {v:.3f} m'}")
         lines.append(f"  SPH particles: planned ~{self.particles_planned:,.0f}, full SPH "
@@ -161,11 +193,16 @@ def pre_run_scene(base: Scene, duration: float | None) -> tuple[dict, float]:
 
 
 def make_plan(base: Scene, margin_wavelengths: float = 0.5,
-              duration: float | None = None) -> Plan:
+              duration: float | None = None,
+              evanescent_tolerance: float = EVANESCENT_TOLERANCE) -> Plan:
     from wavecouple import run as runmod
 
     if base.boussinesq is None or base.sph is None:
         raise ValueError("planning needs a scene with both [boussinesq] and [sph] tables")
+    if not 0.0 < evanescent_tolerance < 1.0:
+        raise ValueError(f"evanescent_tolerance={evanescent_tolerance}: expected 0 < value < 1")
+    if margin_wavelengths < 0.0:
+        raise ValueError(f"margin_wavelengths={margin_wavelengths}: expected >= 0")
     data, x_end = pre_run_scene(base, duration)
     with tempfile.TemporaryDirectory(prefix="wavecouple-plan-") as tmp:
         res = runmod.execute(parse(data, "pre-run"), Path(tmp), transport="library")
@@ -197,8 +234,16 @@ def make_plan(base: Scene, margin_wavelengths: float = 0.5,
     limit, limit_x = min(found.items(), key=lambda kv: kv[1]) if found else ("shore",
                                                                              pts[-1][0])
     period = base.waves.period or 1.0
-    L = airy_wavelength(period, max(depth_at(pts, limit_x), 1e-3), base.scene.g)
-    margin = margin_wavelengths * L
+    depth = max(depth_at(pts, limit_x), 1e-3)
+    if limit in GEOMETRY_LIMITS:
+        k1 = evanescent_wavenumber(period, depth, base.scene.g)
+        margin = math.log(1.0 / evanescent_tolerance) / k1
+        rule = (f"evanescent decay to {evanescent_tolerance:g}, k_1 = {k1:.2f} 1/m at "
+                f"h = {depth:.3f} m, T = {period:g} s")
+    else:
+        L = airy_wavelength(period, depth, base.scene.g)
+        margin = margin_wavelengths * L
+        rule = f"{margin_wavelengths:g} local wavelength{'s' * (margin_wavelengths != 1)}"
     xi = limit_x - margin
     dr = base.sph.dr
     plan_v = coupled(base, base.coupling.mode if base.coupling.mode != "none" else "one-way",
@@ -206,6 +251,7 @@ def make_plan(base: Scene, margin_wavelengths: float = 0.5,
     full_v = full_sph(base, dr, "full")
     s_p, s_f = plan_v.scene["sph"], full_v.scene["sph"]
     return Plan(interface_x=xi, limit_x=limit_x, limit=limit, reasons=reasons, margin_m=margin,
+                margin_rule=rule,
                 particles_planned=water_area(pts, s_p["x0"], s_p["x1"]) / dr**2,
                 particles_full_sph=water_area(pts, s_f["x0"], s_f["x1"]) / dr**2,
                 pre_run_wall_s=float(res.summary.get("wall_time_s", math.nan)))
