@@ -102,6 +102,9 @@ def test_oscillating_flow_ten_periods():
     _assert_oscillation(r, 10)
 
 
+COUNTERS = ("to_fluid", "to_buffer", "deleted_outer", "created_translation", "created_lattice")
+
+
 def filling(periods: float, mode: str, T: float = 4.0, a: float = 0.02, nd: int = 20):
     """Closed tank [0, 0.44] m, eta(t) = a sin(wt) imposed at the buffer with the linear
     velocity field of the driven tank (standing wave with an antinode at the wall)."""
@@ -123,7 +126,7 @@ def filling(periods: float, mode: str, T: float = 4.0, a: float = 0.02, nd: int 
     state = C.standing(A, om, k, H, x1, xb)
     xs = np.linspace(0.0, 4 * dr, 41)
     gain = float(np.mean(np.cos(k * (xs - x1)))) * A
-    rec = {"t": [], "eta": [], "eta_s": [], "level": [], "top": []}
+    rec = {"t": [], "eta": [], "eta_s": [], "level": [], "top": [], "count": []}
     zone = s.boundary.driven
     while s.t < periods * T - 1e-9:
         C.window(s, state, s.t + 0.02)
@@ -134,6 +137,8 @@ def filling(periods: float, mode: str, T: float = 4.0, a: float = 0.02, nd: int 
         rec["level"].append(zone.level)
         m = s.boundary.buffer_mask()
         rec["top"].append(float(st["z"][: st.n][m].max()))
+        tot = s.boundary.diagnostics()["inlet"]["total"]
+        rec["count"].append([tot[c] for c in COUNTERS])
     r = {k: np.array(v) for k, v in rec.items()}
     r["oracle"] = gain * np.sin(om * r["t"])
     r["a"] = a
@@ -182,13 +187,22 @@ def test_tank_eta_follows_imposed_phase_and_amplitude(tank):
 @pytest.mark.slow
 @pytest.mark.parametrize("mode", ["hydrostatic", "extrapolated"])
 def test_tank_three_periods(mode):
+    """Over three periods the amplitude stays right but the mean level sinks (the buffer
+    loses particles, docs/results/sph_open_boundary.md): printed are the fit
+    c + A sin(wt - phi) per key and the buffer's counters every half period."""
     r = filling(3.0, mode)
     late = r["t"] > 0.25
+    om = 2 * math.pi / 4.0
     for key in ("eta", "eta_s"):
         e, o = r[key][late], r["oracle"][late]
         rms = float(np.sqrt(np.mean((e - o) ** 2))) / r["a"]
-        print(mode, key, "rms/a", rms, "max/a", float(np.max(np.abs(e - o))) / r["a"])
+        M = np.c_[np.sin(om * r["t"][late]), np.cos(om * r["t"][late]), np.ones(late.sum())]
+        c, *_ = np.linalg.lstsq(M, e, rcond=None)
+        print(mode, key, "rms/a", rms, "max/a", float(np.max(np.abs(e - o))) / r["a"],
+              "amplitude/a", math.hypot(c[0], c[1]) / r["a"], "mean/a", c[2] / r["a"])
         assert rms < 0.3
+    half = np.searchsorted(r["t"], np.arange(6) * 2.0 + 1.0 - 1e-9)  # eta at +-a: in/outflow
+    print(COUNTERS, np.diff(np.r_[[np.zeros(len(COUNTERS))], r["count"][half]], axis=0))
 
 
 def wave_fit(t, eta, xg, k, omega, T, xb, a):
