@@ -15,10 +15,11 @@ fails there:
   up over a fraction of a wavelength and its onset moves with the wave groups, so the margin
   is ``margin_wavelengths`` local wavelengths;
 - a local geometry (steep bathymetry, an obstacle): there the flow has vertical structure
-  the depth-averaged model lacks. Linear theory (e.g. Dean & Dalrymple, ch. 4) writes it as
-  the evanescent modes the abrupt geometry excites, which decay seaward as exp(-k_1 d) with
-  k_1 the first root of omega^2 = -g k tan(k h) (k_1 h between pi/2 and pi); the margin is
-  where that mode is down to ``evanescent_tolerance`` (5 %): d = ln(1/tol) / k_1.
+  the depth-averaged model lacks. Linear theory (wavemaker theory, Dean & Dalrymple 1991)
+  writes it as the evanescent modes the abrupt geometry excites, which decay seaward as
+  exp(-k_1 d) with k_1 the first root of omega^2 = -g k tan(k h) (k_1 h between pi/2 and
+  pi); the margin is where that mode is down to ``evanescent_tolerance`` (5 %):
+  d = ln(1/tol) / k_1.
 Cost is estimated as SPH particles x steps (same dt for every SPH layout) against full
 SPH from the wave source to the shore.
 """
