@@ -14,6 +14,10 @@ Checks (issue: coupled runs end to end):
 - two-way runs with both feedback kinds: coupling.feedback = characteristic (the scene's)
   and state (the earlier Dirichlet end);
 - mass: water volume in both domains plus the interface flux balances within 1 %.
+Beside the wave-model references: full SPH from 0.75 wavelength past the source to the
+wall (the coupled system's monolithic reference, which carries the wall's echo through
+x = -2 m in SPH), and the echo itself (gauge minus the no-wall gauge) in amplitude and
+phase, with the wave model's wavenumber at both heights against Stokes' third order.
 
     python benchmarks/validate_coupling.py [--duration 20] [--dr 0.02] [--out DIR]
 """
@@ -64,13 +68,17 @@ def compare(a: Path, b: Path, name: str, t0: float, t1: float, height: float = H
     return rms(ya[m] - np.interp(ta[m], tb, yb)) / height
 
 
-def run(config: str, out: Path, overrides: list[str], transport: str = "ipc") -> dict:
+def run(config: str, out: Path, overrides: list[str], transport: str = "ipc",
+        scene=None) -> dict:
+    """Run a config (or an already built ``scene``) into ``out``; a completed run is kept."""
     if (out / "summary.json").exists():
         s = json.loads((out / "summary.json").read_text())
         if s.get("status") == "completed":
             return s
     t0 = time.perf_counter()
-    res = runmod.execute(load(ROOT / "configs" / config, overrides), out, transport=transport)
+    if scene is None:
+        scene = load(ROOT / "configs" / config, overrides)
+    res = runmod.execute(scene, out, transport=transport)
     print(f"{out.name}: {res.status} in {time.perf_counter() - t0:.0f} s {res.reason[:200]}",
           file=sys.stderr)
     return res.summary
@@ -109,6 +117,17 @@ def main(argv: list[str] | None = None) -> int:
                                  dur + coarse(ns.dr) + lin)
     runs["one_way_wall_linear"] = run("flat_bottom_two_way.toml", out / "one_way_wall_linear",
                                       dur + coarse(ns.dr) + lin + ONE_WAY_WALL)
+    runs["bsq_only_linear"] = run("flat_bottom_bsq_only.toml", out / "bsq_only_linear",
+                                  dur + lin)
+    # the monolithic reference of the coupled system: SPH from 0.75 wavelength past the
+    # source to the wall (the study's full-SPH variant), which carries the wall's echo
+    # through x = -2 m in SPH itself
+    from wavecouple.scene import parse
+    from wavecouple.study.variants import full_sph
+
+    fs = full_sph(load(ROOT / "configs" / "flat_bottom.toml", dur + coarse(ns.dr)), ns.dr,
+                  "full_sph")
+    runs["full_sph"] = run("", out / "full_sph", [], scene=parse(fs.scene, "full_sph"))
     # reflection of the wall back at x = 0.5: front speed c_g = 1.10 m/s (kh = 1.53)
     cg = 1.10
     t_front = (0.5 - (-6.5)) / cg
@@ -133,6 +152,10 @@ def main(argv: list[str] | None = None) -> int:
     res["two_way_linear_vs_bsq_wall_gm2_before_reflection"] = compare(
         out / "two_way_linear", out / "bsq_wall_linear", "g_m2", min(t0, t_back_m2 - 4 * T),
         t_back_m2, H_LINEAR)
+    res["reflected_wave"] = reflected_wave(out, t1, d)
+    res["full_sph_x0"] = float(fs.scene["sph"]["x0"])
+    for name in ("two_way", "one_way_wall", "bsq_wall"):
+        res[f"{name}_vs_full_sph_gm2"] = compare(out / name, out / "full_sph", "g_m2", t0, t1)
     ti = min(t1, ns.implicit_duration)
     if ti > t0 + T:                        # the implicit run reaches into the same window
         res["implicit_vs_bsq_wall_gm2"] = compare(out / "implicit", out / "bsq_wall", "g_m2",
@@ -163,6 +186,75 @@ def main(argv: list[str] | None = None) -> int:
     return 0
 
 
+def harmonic(t: np.ndarray, y: np.ndarray, t0: float, t1: float) -> tuple[float, float]:
+    """Amplitude and phase of the wave period's first harmonic over [t0, t1]."""
+    w = 2 * math.pi / T
+    m = (t >= t0) & (t <= t1)
+    M = np.c_[np.cos(w * t[m]), np.sin(w * t[m]), np.ones(m.sum())]
+    c, *_ = np.linalg.lstsq(M, y[m], rcond=None)
+    return float(math.hypot(c[0], c[1])), float(math.atan2(c[1], c[0]))
+
+
+def model_wavenumber(run_dir: Path, t0: float, t1: float) -> float:
+    """k of the wave model's progressive wave: slope of the first-harmonic phase along
+    x in [-6, -0.5] m (between the source and the interface) from boussinesq.nc."""
+    import xarray as xr
+
+    with xr.open_dataset(run_dir / "boussinesq.nc") as ds:
+        t, x, eta = ds["t"].values, ds["x"].values, ds["eta"].values
+    w = 2 * math.pi / T
+    m = (t >= t0) & (t <= t1)
+    M = np.c_[np.cos(w * t[m]), np.sin(w * t[m]), np.ones(m.sum())]
+    c, *_ = np.linalg.lstsq(M, eta[m], rcond=None)
+    sel = (x >= -6.0) & (x <= -0.5)
+    return float(np.polyfit(x[sel], np.unwrap(np.arctan2(c[1], c[0])[sel]), 1)[0])
+
+
+def stokes_wavenumber(a: float, h: float = 0.5, g: float = 9.81) -> float:
+    """k at the period T from Stokes' third-order dispersion relation,
+    omega^2 = g k tanh(kh) [1 + (ka)^2 (9 - 10 s^2 + 9 s^4) / (8 s^4)], s = tanh(kh)."""
+    w2 = (2 * math.pi / T) ** 2
+    lo, hi = 0.1, 20.0
+    for _ in range(200):            # the right-hand side increases with k here
+        k = 0.5 * (lo + hi)
+        s = math.tanh(k * h)
+        f = g * k * s * (1 + (k * a) ** 2 * (9 - 10 * s * s + 9 * s ** 4) / (8 * s ** 4))
+        lo, hi = (k, hi) if f < w2 else (lo, k)
+    return 0.5 * (lo + hi)
+
+
+def reflected_wave(out: Path, t1: float, duration: float) -> dict:
+    """Where the wall comparison differs between heights: the wall's echo at x = -2 m
+    (gauge minus the wave model's gauge without wall, i.e. the incident wave), first
+    harmonic over the last 5 periods, two-way (and full SPH at H) against the wave model
+    with the wall; and the progressive wave's k in the wave model at both heights against
+    Stokes' third order (a fully nonlinear wave of H = 0.12 m is ~3 % longer)."""
+    res: dict = {"window_s": [t1 - 5 * T, t1]}
+    for tag, height, tw, bw, bo in (("H", H, "two_way", "bsq_wall", "bsq_only"),
+                                    ("H_linear", H_LINEAR, "two_way_linear",
+                                     "bsq_wall_linear", "bsq_only_linear")):
+        ti, inc = gauge(out / bo, "g_m2")
+        echo = {}
+        names = (tw, bw, "full_sph") if tag == "H" else (tw, bw)
+        for name in names:
+            t, y = gauge(out / name, "g_m2")
+            echo[name] = harmonic(t, y - np.interp(t, ti, inc), t1 - 5 * T, t1)
+        dph = echo[tw][1] - echo[bw][1]
+        k_model = model_wavenumber(out / bo, max(duration - 8.0, 0.0), duration)
+        k_stokes, k_lin = stokes_wavenumber(height / 2), stokes_wavenumber(0.0)
+        res[tag] = {"height": height,
+                    "echo_amplitude_two_way": echo[tw][0], "echo_amplitude_bsq_wall": echo[bw][0],
+                    "echo_phase_two_way_minus_bsq_wall_rad":
+                        float((dph + math.pi) % (2 * math.pi) - math.pi),
+                    "k_wave_model": k_model, "k_stokes3": k_stokes, "k_linear": k_lin}
+        if "full_sph" in echo:
+            d2 = echo["full_sph"][1] - echo[bw][1]
+            res[tag]["echo_amplitude_full_sph"] = echo["full_sph"][0]
+            res[tag]["echo_phase_full_sph_minus_bsq_wall_rad"] = float(
+                (d2 + math.pi) % (2 * math.pi) - math.pi)
+    return res
+
+
 def figure(out: Path, path: Path, t_back: float) -> None:
     import matplotlib
 
@@ -182,6 +274,8 @@ def figure(out: Path, path: Path, t_back: float) -> None:
     ax.legend(fontsize=8, loc="upper left")
     ax = axes[1]
     for run_, label, style in (("bsq_wall", "wave model alone, wall at 2.5 m", "k-"),
+                               ("full_sph", "full SPH (from x = -4.96 m), wall at 2.5 m",
+                                "C4-"),
                                ("one_way_wall", "one-way", "C1-"),
                                ("two_way_state", "two-way, Dirichlet state fed back", "C3:"),
                                ("two_way", "two-way, incoming characteristic fed back", "C0-"),
