@@ -7,14 +7,18 @@ fluid neighbours f (Shepard sums, W_wf = W(r_w - r_f)):
     p_w   = [sum_f p_f W_wf + (g - a_w) . sum_f rho_f (r_w - r_f) W_wf] / sum_f W_wf
     rho_w = rho0 (1 + p_w / B)^(1/xi)                        (inverse Tait)
 
-(Adami's eq. 27 with a_w = 0 for fixed walls), with one limit: p_w is never below the
-fluid's own pressure average sum_f p_f W_wf / sum_f W_wf when that is negative, nor below 0
-otherwise. A wall particle above the water line sees fluid below it, and the body-force
+(Adami's eq. 27 with a_w = 0 for fixed walls), with one limit: p_w >= 0, a wall is never
+in tension. A wall particle above the water line sees fluid below it, and the body-force
 term then makes p_w negative -- a wall that pulls the fluid in. With h/dr = 2.0 (wall
 particles up to 4 dr above the surface see fluid) a standing wave at a vertical wall pulled
 a surface particle through it (seed case A, one-way with the wall, dr = 0.02, t = 14 s).
-The limit removes only that suction: tension the fluid itself carries (confined flows
-without gravity) still reaches the wall, and where p_w >= 0 nothing changes.
+A first limit removed only that body-force suction and let tension the fluid itself
+carries reach the wall (p_w >= min(fluid average, 0)); at dr = 0.01 the surface particles
+at the wall were at -560 Pa when the standing wave's trough left it (t = 11.5 s), the wall
+mirrored that, and the pair pulled a particle through the wall. No adhesion is modelled,
+so no wall pressure below 0; where p_w >= 0 nothing changes. (Clipping the fluid-wall
+pair term at 0 instead, in the momentum equation, stopped the pull too but injected
+energy: the dam break's energy budget rose by 2.4e-4, over its 1e-4 test bound.)
 
 The velocity viscous terms see, ``(ut, wt)``:
 
@@ -91,7 +95,7 @@ def adami_walls(n, nbr_start, nbr_j, wij, fij, kind, x, z, u, w, m, xm, zm, grid
             sv += w[j] * wk
         if sw > 0.0:
             pw = sp / sw
-            pw = max(pw, min(sp0 / sw, 0.0))   # no body-force suction: module notes
+            pw = max(pw, 0.0)   # walls never in tension: module notes
             p[i] = pw
             rho[i] = density_of(pw, rho0, B, xi)
             uf = su / sw
