@@ -91,6 +91,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--implicit-duration", type=float, default=8.0)
     ap.add_argument("--dr", type=float, default=0.02)
     ap.add_argument("--out", type=Path, default=Path("out/validate_coupling"))
+    ap.add_argument("--skip-state", action="store_true",
+                    help="leave out the two-way run with the Dirichlet state end")
     ns = ap.parse_args(argv)
     d, out = ns.duration, ns.out
     dur = [f"scene.duration={d}"]
@@ -101,12 +103,13 @@ def main(argv: list[str] | None = None) -> int:
         "one_way_wall": run("flat_bottom_two_way.toml", out / "one_way_wall",
                             dur + coarse(ns.dr) + ONE_WAY_WALL),
         "two_way": run("flat_bottom_two_way.toml", out / "two_way", dur + coarse(ns.dr)),
-        "two_way_state": run("flat_bottom_two_way.toml", out / "two_way_state",
-                             dur + coarse(ns.dr) + ["coupling.feedback=state"]),
         "implicit": run("flat_bottom_two_way.toml", out / "implicit",
                         [f"scene.duration={ns.implicit_duration}", "coupling.mode=implicit"]
                         + coarse(ns.dr)),
     }
+    if not ns.skip_state:   # the earlier Dirichlet end, for comparison only
+        runs["two_way_state"] = run("flat_bottom_two_way.toml", out / "two_way_state",
+                                    dur + coarse(ns.dr) + ["coupling.feedback=state"])
     # the same wall comparison at a linear height, where the weakly nonlinear wave model and
     # the fully nonlinear SPH describe the same wave (at H = 0.12 m the wall's standing wave
     # reaches H/h ~ 0.5 and the two models' reflected waves differ in their own physics)
@@ -138,8 +141,9 @@ def main(argv: list[str] | None = None) -> int:
                  "window_s": [3.0, t_back]}
     t0, t1 = max(d - 10 * T, 0.0), d
     res["two_way_vs_bsq_wall_gm2"] = compare(out / "two_way", out / "bsq_wall", "g_m2", t0, t1)
-    res["two_way_state_vs_bsq_wall_gm2"] = compare(out / "two_way_state", out / "bsq_wall",
-                                                   "g_m2", t0, t1)
+    if "two_way_state" in runs:
+        res["two_way_state_vs_bsq_wall_gm2"] = compare(out / "two_way_state",
+                                                       out / "bsq_wall", "g_m2", t0, t1)
     res["one_way_vs_bsq_wall_gm2"] = compare(out / "one_way_wall", out / "bsq_wall", "g_m2",
                                              t0, t1)
     res["last_10_periods_s"] = [t0, t1]

@@ -28,6 +28,11 @@ from broker.errors import RpcTimeout, ServiceDied, WireError, remote_error
 
 HEARTBEAT_PERIOD_S = 0.25     # how often each side says it is alive
 HEARTBEAT_MISSES = 4          # periods of silence after which the peer is dead
+# ... unless it is a spawned process that is still running: then silence means a hang, not
+# a death, and a loaded machine can starve a busy service's heartbeat thread for a second
+# (a 20 s case A run was failed at 3.8 s with 'no heartbeat for 1.0 s' while the test suite
+# ran beside it on the 2 cores). Its death is seen at once by its exit; a hang after this.
+HUNG_AFTER_S = 30.0
 REPLY_CACHE_PER_CLIENT = 16   # cached replies of state-advancing methods, per client
 
 
@@ -97,7 +102,10 @@ class RpcClient:
                                          "the process exited")
                 raise self._dead
         silent = time.monotonic() - self.last_seen
-        if silent > self.hb_period * self.hb_misses:
+        limit = self.hb_period * self.hb_misses
+        if self.process is not None:          # alive (poll() above): tolerate a busy spell
+            limit = max(limit, HUNG_AFTER_S)
+        if silent > limit:
             tail = self.process.stderr_tail() if self.process is not None else ""
             self._dead = ServiceDied(self.component, None, tail,
                                      f"no heartbeat from {self.hb_endpoint} for {silent:.1f} s")
