@@ -125,6 +125,7 @@ class SPH(_T):
     fluid: list[FluidBox] = []
     # open boundary (components/sph/open_boundary/config.py documents each; None: its default)
     buffer_density: Literal["hydrostatic", "extrapolated"] | None = None
+    buffer_drive_at: Literal["face", "centre"] | None = None
     buffer_hole: float | None = Field(None, gt=0)
     translation_hole: float | None = Field(None, gt=0)
     buffer_min_spacing: float | None = Field(None, gt=0)
@@ -232,6 +233,17 @@ class Scene(_T):
                 and isinstance(self.sph.x0, float)):
             z_bed = min(p[1] for p in self.bathymetry.points)
             self.sph.fluid = [FluidBox(box=(self.sph.x0, z_bed, self.sph.x1, 0.0))]
+        return self
+
+    @model_validator(mode="after")
+    def _feedback_drive_point(self) -> Scene:
+        """With feedback (two-way, implicit) the wave model ends at the interface and its
+        end node carries SPH's own returned state: the buffer asks for its driving state at
+        its centre unless the scene says otherwise (components/sph/open_boundary/boundary.py:
+        asked at the face, the loop had no lag and seed case A two-way blew up at 12.8 s)."""
+        if (self.sph is not None and self.sph.buffer_drive_at is None
+                and self.coupling.mode in ("two-way", "implicit")):
+            self.sph.buffer_drive_at = "centre"
         return self
 
     def resolved(self) -> dict[str, Any]:

@@ -71,14 +71,18 @@ class OpenBoundary:
                      g.z_ref, p.z1, False, DENSITY_MODES[cfg.buffer_density], level)
             self.zones.append(z)
             self.driven = z
-            # The driving state is the wave model's at the buffer's inner face x0, not at
-            # the buffer centre: the buffer moves as one piston, so the volume flux into
-            # the fluid is its velocity times the column height at x0, which must be the
-            # continuum's flux *there*. Sampled at the centre (x0 - D/2), a short closed
-            # tank filled through the buffer rose 6 % too high (u(x0 - 3 dr) / u(x0) =
-            # 1.06 in that standing wave) and a progressive wave entered 3 dr early.
-            self.drive = Drive(profile_points(z.bed(p.x0), p.z1 + p.dr, p.dr), z.bed(p.x0))
-            self.boundary_x = np.full(self.drive.z.size, p.x0)
+            # The driving state is asked at the buffer's inner face x0 by default: the
+            # buffer moves as one piston, so the volume flux into the fluid is its velocity
+            # times the column at x0, which must be the continuum's flux *there*. Sampled
+            # at the centre (x0 - D/2), a short closed tank filled through the buffer rose
+            # 6 % too high (u(x0 - 3 dr) / u(x0) = 1.06 in that standing wave) and a
+            # progressive wave entered 3 dr early. In two-way coupling the wave model ends
+            # at x0 and its end node carries SPH's own feedback: sampling it there closed a
+            # loop with no lag, and seed case A two-way (dr = 0.02) blew up at 12.8 s; such
+            # scenes ask at the centre (sph.buffer_drive_at = "centre").
+            xb = p.x0 if cfg.buffer_drive_at == "face" else p.x0 - 0.5 * z.D
+            self.drive = Drive(profile_points(z.bed(xb), p.z1 + p.dr, p.dr), z.bed(xb))
+            self.boundary_x = np.full(self.drive.z.size, xb)
         if p.right == "outlet":
             level = cfg.outlet_level
             if math.isnan(level):

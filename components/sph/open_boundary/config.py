@@ -16,6 +16,12 @@ translation_hole       float   0.7              a translated copy T(r) (eq. 9) i
                                                 farther from its nearest node)
 buffer_min_spacing     float   0.5              buffer particles closer than this (in dr) to
                                                 another particle are removed
+buffer_drive_at        str     "face"           where the driving state is asked: "face" (the
+                                                buffer's inner face x0: the flux the fluid
+                                                gets is the state's there) or "centre"
+                                                (x0 - D/2; for two-way coupling, where the
+                                                wave model's end node at x0 carries SPH's
+                                                own feedback)
 interface_column       float   4.0              width (in dr) of the fluid column next to
                                                 the buffer where eta is measured
 outlet_mode            str     "passive"        "passive" (velocity mirrored from the fluid)
@@ -52,6 +58,7 @@ DENSITY_MODES = {"hydrostatic": 0, "extrapolated": 1}
 class BoundaryConfig:
     buffer_layers: int = 6
     buffer_density: str = "extrapolated"
+    buffer_drive_at: str = "face"
     buffer_hole: float = 0.9
     buffer_min_spacing: float = 0.5
     translation_hole: float = 0.7
@@ -69,8 +76,9 @@ _FLOATS = ("buffer_hole", "buffer_min_spacing", "translation_hole", "interface_c
            "outlet_level", "outlet_absorb_time", "damping_length", "damping_sigma")
 _INTS = ("buffer_layers", "outlet_layers")
 OUTLET_MODES = ("passive", "driven")
+DRIVE_AT = ("face", "centre")
 _CHOICES = {"buffer_density": DENSITY_MODES, "outlet_density": DENSITY_MODES,
-            "outlet_mode": OUTLET_MODES}
+            "outlet_mode": OUTLET_MODES, "buffer_drive_at": DRIVE_AT}
 KEYS = _FLOATS + _INTS + tuple(_CHOICES)
 
 
