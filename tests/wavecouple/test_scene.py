@@ -172,3 +172,18 @@ def test_model_keys_pass_with_their_model_and_bounds_are_named() -> None:
     assert "sph.usaw_max_segments = 2.5" in text
     assert "sph.k_init = 0.0: Input should be greater than 0" in text
     assert "sph.wall_roughness = -1.0: Input should be greater than or equal to 0" in text
+
+
+def test_feedback_scenes_drive_the_buffer_from_its_centre() -> None:
+    """Two-way and implicit scenes ask for the buffer's driving state at its centre (asked
+    at the face, the wave model's end node carries SPH's own feedback: a loop with no lag
+    that blew up seed case A); one-way scenes keep the open boundary's default (the face);
+    an explicit choice wins, and a bad one is named."""
+    assert load(CONFIGS / "flat_bottom_two_way.toml").sph.buffer_drive_at == "centre"
+    assert load(CONFIGS / "flat_bottom_two_way.toml",
+                ["coupling.mode=implicit"]).sph.buffer_drive_at == "centre"
+    assert load(CONFIGS / "flat_bottom.toml").sph.buffer_drive_at is None
+    assert load(CONFIGS / "flat_bottom_two_way.toml",
+                ["sph.buffer_drive_at=face"]).sph.buffer_drive_at == "face"
+    with pytest.raises(SceneError, match="buffer_drive_at"):
+        load(CONFIGS / "flat_bottom.toml", ["sph.buffer_drive_at=middle"])
