@@ -80,7 +80,6 @@ def adami_walls(n, nbr_start, nbr_j, wij, fij, kind, x, z, u, w, m, xm, zm, grid
             continue
         sw = 0.0
         sp = 0.0
-        sp0 = 0.0
         su = 0.0
         sv = 0.0
         for k in range(nbr_start[i], nbr_start[i + 1]):
@@ -90,7 +89,6 @@ def adami_walls(n, nbr_start, nbr_j, wij, fij, kind, x, z, u, w, m, xm, zm, grid
             wk = wij[k]
             sw += wk
             sp += (p[j] + rho[j] * (gx * (x[i] - x[j]) + gz * (z[i] - z[j]))) * wk
-            sp0 += p[j] * wk
             su += u[j] * wk
             sv += w[j] * wk
         if sw > 0.0:
