@@ -190,13 +190,20 @@ def main(argv: list[str] | None = None) -> int:
     return 0
 
 
-def harmonic(t: np.ndarray, y: np.ndarray, t0: float, t1: float) -> tuple[float, float]:
-    """Amplitude and phase of the wave period's first harmonic over [t0, t1]."""
+def first_harmonic(t: np.ndarray, y: np.ndarray, t0: float, t1: float
+                   ) -> tuple[np.ndarray, np.ndarray]:
+    """Amplitude and phase of the wave period's first harmonic over [t0, t1] (least squares
+    with a mean); ``y`` is (time,) or (time, points)."""
     w = 2 * math.pi / T
     m = (t >= t0) & (t <= t1)
     M = np.c_[np.cos(w * t[m]), np.sin(w * t[m]), np.ones(m.sum())]
     c, *_ = np.linalg.lstsq(M, y[m], rcond=None)
-    return float(math.hypot(c[0], c[1])), float(math.atan2(c[1], c[0]))
+    return np.hypot(c[0], c[1]), np.arctan2(c[1], c[0])
+
+
+def wrap(phase: float) -> float:
+    """Phase difference to (-pi, pi]."""
+    return float((phase + math.pi) % (2 * math.pi) - math.pi)
 
 
 def model_wavenumber(run_dir: Path, t0: float, t1: float) -> float:
@@ -206,12 +213,9 @@ def model_wavenumber(run_dir: Path, t0: float, t1: float) -> float:
 
     with xr.open_dataset(run_dir / "boussinesq.nc") as ds:
         t, x, eta = ds["t"].values, ds["x"].values, ds["eta"].values
-    w = 2 * math.pi / T
-    m = (t >= t0) & (t <= t1)
-    M = np.c_[np.cos(w * t[m]), np.sin(w * t[m]), np.ones(m.sum())]
-    c, *_ = np.linalg.lstsq(M, eta[m], rcond=None)
+    _, phase = first_harmonic(t, eta, t0, t1)
     sel = (x >= -6.0) & (x <= -0.5)
-    return float(np.polyfit(x[sel], np.unwrap(np.arctan2(c[1], c[0])[sel]), 1)[0])
+    return float(np.polyfit(x[sel], np.unwrap(phase[sel]), 1)[0])
 
 
 def stokes_wavenumber(a: float, h: float = 0.5, g: float = 9.81) -> float:
@@ -242,20 +246,18 @@ def reflected_wave(out: Path, t1: float, duration: float) -> dict:
         names = (tw, bw, "full_sph") if tag == "H" else (tw, bw)
         for name in names:
             t, y = gauge(out / name, "g_m2")
-            echo[name] = harmonic(t, y - np.interp(t, ti, inc), t1 - 5 * T, t1)
-        dph = echo[tw][1] - echo[bw][1]
+            amp, phase = first_harmonic(t, y - np.interp(t, ti, inc), t1 - 5 * T, t1)
+            echo[name] = (float(amp), float(phase))
         k_model = model_wavenumber(out / bo, max(duration - 8.0, 0.0), duration)
         k_stokes, k_lin = stokes_wavenumber(height / 2), stokes_wavenumber(0.0)
         res[tag] = {"height": height,
                     "echo_amplitude_two_way": echo[tw][0], "echo_amplitude_bsq_wall": echo[bw][0],
-                    "echo_phase_two_way_minus_bsq_wall_rad":
-                        float((dph + math.pi) % (2 * math.pi) - math.pi),
+                    "echo_phase_two_way_minus_bsq_wall_rad": wrap(echo[tw][1] - echo[bw][1]),
                     "k_wave_model": k_model, "k_stokes3": k_stokes, "k_linear": k_lin}
         if "full_sph" in echo:
-            d2 = echo["full_sph"][1] - echo[bw][1]
             res[tag]["echo_amplitude_full_sph"] = echo["full_sph"][0]
-            res[tag]["echo_phase_full_sph_minus_bsq_wall_rad"] = float(
-                (d2 + math.pi) % (2 * math.pi) - math.pi)
+            res[tag]["echo_phase_full_sph_minus_bsq_wall_rad"] = wrap(echo["full_sph"][1]
+                                                                      - echo[bw][1])
     return res
 
 
