@@ -89,6 +89,8 @@ class Solver:
             self.boundary.before_step(self.t, dt)
         integ.kicks_predict(dt)
         integ.drift(dt)
+        if self.boundary is not None:
+            self.boundary.after_drift()
         self.t += dt
         self.step_count += 1
         self._neighbours()

@@ -108,6 +108,10 @@ class OpenBoundary:
         cap = self.store.capacity
         self.flags = np.zeros(cap, dtype=np.int8)
         self.mask = np.zeros(cap, dtype=np.bool_)
+        self.rows = np.zeros(cap, dtype=np.int64)   # driven buffer rows held on their z
+        self.rows_z = np.zeros(cap)
+        self.n_rows = 0
+        self.q_step = 0.0  # imposed mass flux through x0 in this step (kg/m)
         self.out_x = np.zeros(1024)
         self.out_z = np.zeros(1024)
         self.timing = {"before_s": 0.0, "after_s": 0.0, "steps": 0}
@@ -148,6 +152,8 @@ class OpenBoundary:
         if self.flags.size < cap:
             self.flags = np.zeros(cap, dtype=np.int8)
             self.mask = np.zeros(cap, dtype=np.bool_)
+            self.rows = np.zeros(cap, dtype=np.int64)
+            self.rows_z = np.zeros(cap)
 
     # -- driving data (ParticleModel.impose_boundary) --------------------------------
     def impose(self, t, eta, u, w) -> None:
@@ -175,6 +181,10 @@ class OpenBoundary:
         driven = [z for z in self.zones if not z.passive]
         if self.drive is not None:
             self.drive.covers(t, t + dt)
+            self.drive.at(t + 0.5 * dt)
+            self.q_step = dt * K.profile_flux(self.drive.z, self.drive.now[0], self.drive.z_bed,
+                                              self.drive.at(t), self.rho0, self.B, self.xi,
+                                              self.g)
             lv = self.drive.at(t)
             for zone in driven:
                 zone.level = lv
@@ -210,6 +220,9 @@ class OpenBoundary:
                                            zone.level, self.bed_x, self.bed_z,
                                            0.45 * self.dr, tau2_t, tau2, self.out_x,
                                            self.out_z, n0)
+            if self.cfg.buffer_flux_control == "ledger" and not zone.passive:
+                n_out, a_c = self._control(zone, n, dt, n0, n_out)
+                a_l += a_c
             levels.append((zone, n0, n_out, a_t, a_l))
         ndel = K.apply_kinds(n, self.flags, kind, self.mask)
         if ndel:
@@ -236,7 +249,63 @@ class OpenBoundary:
                 K.impose_velocity(s.n_owned, s.kind, s["x"], s["z"], s["u"], s["w"],
                                   zone.x_in, zone.sgn, zone.D, zp[0], zp[1] - zp[0],
                                   self.drive.now)
+        self.n_rows = 0
+        if self.cfg.buffer_motion == "rows":
+            for zone in driven:
+                self.n_rows = K.mark_rows(s.n_owned, s.kind, s["x"], s["z"], zone.x_in,
+                                          zone.sgn, zone.D, self.rows, self.rows_z,
+                                          self.n_rows)
         self.timing["before_s"] += time.perf_counter() - t0
+
+    def after_drift(self) -> None:
+        """``buffer_motion = "rows"``: the driven buffer moved with u only. Its particles
+        carry the imposed w (the fluid next to them sees it) but stay on their rows, so the
+        buffer keeps the lattice's number density while eta moves: a column that followed
+        w would stretch with the surface and release fewer particles than its volume (a
+        tank filled through it lost 10 % of the inflow)."""
+        if self.n_rows:
+            K.restore_rows(self.n_rows, self.rows, self.rows_z, self.store["z"])
+
+    def _control(self, zone: Zone, n: int, dt: float, n0: int, n_out: int) -> tuple[int, int]:
+        """Mass-flux control of a driven buffer (``sph.buffer_flux_control = "ledger"``).
+
+        The ledger is the mass the imposed profile carried into the fluid through x_in
+        (sgn dt int rho u dz, bed to eta) minus the mass that crossed. With the face term
+        of :func:`kernels.ledger_terms` it is smooth in time, and with the buffer's
+        shortfall against a full lattice (smoothed counts) it is what the buffer owes the
+        fluid: one particle or more and the widest lattice hole (wider than
+        ``translation_hole`` dr) gets a particle; minus one or less and the most crowded
+        buffer particle goes (counted with the spacing deletions). At most one action a
+        step: the correction is one particle, and it shows in the next step's balance.
+        Returns (n_out, particles created)."""
+        s = self.store
+        st = zone.stats
+        zone.ledger += zone.sgn * self.q_step - (st[K.S_MF] - st[K.S_MB])
+        face, cnt = K.ledger_terms(n, s.kind, s["x"], s["m"], self.flags, zone.x_in, zone.sgn,
+                                   zone.D, self.dr, self.out_x, n0, n_out)
+        target = K.site_target(zone.site_x, zone.site_z, zone.x_in, zone.sgn, zone.D, self.dr,
+                               zone.level)
+        delta = (zone.ledger - face) / (self.rho0 * self.dr ** 2) + target - cnt
+        if delta >= 1.0:
+            c2 = (self.cfg.translation_hole * self.dr) ** 2
+            sr = self.search
+            q = K.best_site(zone.site_x, zone.site_z, sr.grid_params, sr.cell_start, sr.order,
+                            s.kind, s["x"], s["z"], self.flags, zone.level, self.out_x,
+                            self.out_z, n_out, c2)
+            if q >= 0:
+                if n_out + 1 > self.out_x.size:
+                    self._grow_out(n_out + 1)
+                self.out_x[n_out] = zone.site_x[q]
+                self.out_z[n_out] = zone.site_z[q]
+                return n_out + 1, 1
+        elif delta <= -1.0:
+            i = K.most_crowded(n, s.kind, s["x"], s["z"], self.flags, self.search.nbr_start,
+                               self.search.nbr_j, zone.x_in, zone.sgn, zone.D, self.dr)
+            if i >= 0:
+                self.flags[i] |= K.DELETE | K.THIN
+                st[K.S_NT] += 1.0
+                st[K.S_MT] += s["m"][i]
+        return n_out, 0
 
     def _absorb(self, zone: Zone, n: int, dt: float) -> None:
         """Radiation condition for long waves: level = ref - sgn sqrt(H/g) (u - u_mean)."""
@@ -316,7 +385,8 @@ class OpenBoundary:
         outlet's running mean), its window and total counters, the window sums of the
         returned state and the driving window's data. Copies."""
         zones = [{"name": z.name, "level": z.level, "level_ref": z.level_ref,
-                  "u_mean": z.u_mean, "window": z.window.copy(), "total": z.total.copy()}
+                  "u_mean": z.u_mean, "ledger": z.ledger, "window": z.window.copy(),
+                  "total": z.total.copy()}
                  for z in self.zones]
         d = self.drive
         drive = None if d is None else {"t": d.t.copy(), "eta": d.eta.copy(), "u": d.u.copy(),
@@ -347,6 +417,7 @@ class OpenBoundary:
         for z, zs in zip(self.zones, state["zones"], strict=True):
             z.level, z.level_ref, z.u_mean = (float(zs[k]) for k in ("level", "level_ref",
                                                                      "u_mean"))
+            z.ledger = float(zs["ledger"])
             z.window[:] = np.asarray(zs["window"], dtype=float)
             z.total[:] = np.asarray(zs["total"], dtype=float)
         self.acc[:] = np.asarray(state["acc"], dtype=float)
@@ -370,7 +441,7 @@ class OpenBoundary:
         d: dict = {}
         for z in self.zones:
             d[z.name] = {"window": z.counters(z.window), "total": z.counters(z.total),
-                         "level": z.level,
+                         "level": z.level, "ledger": z.ledger,
                          "n_buffer": int(np.count_nonzero(self._in_zone(z)))}
         d["timing"] = dict(self.timing)
         return d

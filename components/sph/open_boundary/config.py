@@ -22,6 +22,16 @@ buffer_drive_at        str     "face"           where the driving state is asked
                                                 (x0 - D/2; for two-way coupling, where the
                                                 wave model's end node at x0 carries SPH's
                                                 own feedback)
+buffer_motion          str     "rows"           how driven buffer particles move: "rows"
+                                                (horizontally with u(z), on their rows; the
+                                                top row is added / removed as eta passes it)
+                                                or "follow" (with u(z) and w(z); a column
+                                                then stretches with the surface and carries
+                                                fewer particles than its volume)
+buffer_flux_control    str     "ledger"         "ledger": the driven buffer gains or loses a
+                                                particle whenever the mass that crossed x0
+                                                falls one particle behind the imposed flux
+                                                (plus the buffer's own shortfall); "none"
 interface_column       float   4.0              width (in dr) of the fluid column next to
                                                 the buffer where eta is measured
 outlet_mode            str     "passive"        "passive" (velocity mirrored from the fluid)
@@ -59,6 +69,8 @@ class BoundaryConfig:
     buffer_layers: int = 6
     buffer_density: str = "extrapolated"
     buffer_drive_at: str = "face"
+    buffer_motion: str = "rows"
+    buffer_flux_control: str = "ledger"
     buffer_hole: float = 0.9
     buffer_min_spacing: float = 0.5
     translation_hole: float = 0.7
@@ -77,8 +89,11 @@ _FLOATS = ("buffer_hole", "buffer_min_spacing", "translation_hole", "interface_c
 _INTS = ("buffer_layers", "outlet_layers")
 OUTLET_MODES = ("passive", "driven")
 DRIVE_AT = ("face", "centre")
+MOTIONS = ("rows", "follow")
+FLUX_CONTROLS = ("ledger", "none")
 _CHOICES = {"buffer_density": DENSITY_MODES, "outlet_density": DENSITY_MODES,
-            "outlet_mode": OUTLET_MODES, "buffer_drive_at": DRIVE_AT}
+            "outlet_mode": OUTLET_MODES, "buffer_drive_at": DRIVE_AT,
+            "buffer_motion": MOTIONS, "buffer_flux_control": FLUX_CONTROLS}
 KEYS = _FLOATS + _INTS + tuple(_CHOICES)
 
 

@@ -292,6 +292,164 @@ def impose_velocity(n, kind, x, z, u, w, x_in, sgn, D, zp0, dzp, prof):
         w[i] = (1.0 - a) * prof[1, k] + a * prof[1, k + 1]
 
 
+@njit(cache=True)
+def profile_flux(zp, up, z_bed, level, rho0, B, xi, g):
+    """Mass flux (kg/m/s) of the profile u(z) (linear between the points zp) through a
+    vertical from the bed to ``level``, with the hydrostatic density of that level."""
+    q = 0.0
+    for k in range(zp.size - 1):
+        za = max(zp[k], z_bed)
+        zb = min(zp[k + 1], level)
+        if zb <= za:
+            continue
+        h = zp[k + 1] - zp[k]
+        for zz, wq in ((za, 0.5), (zb, 0.5)):
+            a = (zz - zp[k]) / h
+            _, rh = hydrostatic(zz, level, rho0, B, xi, g)
+            q += wq * (zb - za) * rh * ((1.0 - a) * up[k] + a * up[k + 1])
+    return q
+
+
+@njit(cache=True, inline="always")
+def _weight(s, D, dr):
+    """Buffer weight of the smoothed count: 0 at both faces, 1 from dr inside them."""
+    return min(1.0, s / dr, (D - s) / dr)
+
+
+@njit(cache=True)
+def ledger_terms(n, kind, x, m, flags, x_in, sgn, D, dr, out_x, a, b):
+    """(face, count) of the mass-flux controller after this step's flags and creations.
+
+    ``face``: the half-hat sum over particles within dr of x_in, + m (1 - s/dr)/2 on the
+    buffer side, - m (1 + s/dr)/2 on the fluid side; added to the transferred mass it makes
+    the transfer continuous in time (a lattice column crossing x_in adds its mass in one
+    step; with the face term it arrives linearly while the column travels dr).
+    ``count``: buffer particles weighted by ``_weight`` (a column entering or leaving at
+    either face counts in as it travels its last dr). Created rows a..b of out_x count.
+    """
+    face = 0.0
+    cnt = 0.0
+    for i in range(n):
+        k = kind[i]
+        if k == 1:
+            continue
+        s = sgn * (x_in - x[i])
+        if s <= -dr or s > D:
+            continue
+        f = flags[i]
+        if f & DELETE:
+            continue
+        if s <= 0.0:
+            face -= 0.5 * m[i] * (1.0 + s / dr)
+            continue
+        if (k == 2 and not (f & TO_FLUID)) or (k == 0 and (f & TO_BUFFER)):
+            if s < dr:
+                face += 0.5 * m[i] * (1.0 - s / dr)
+            cnt += _weight(s, D, dr)
+    for q in range(a, b):
+        s = sgn * (x_in - out_x[q])
+        cnt += _weight(s, D, dr)
+    return face, cnt
+
+
+@njit(cache=True)
+def site_target(site_x, site_z, x_in, sgn, D, dr, level):
+    """The smoothed count of a full lattice below ``level``."""
+    c = 0.0
+    for q in range(site_x.size):
+        if site_z[q] < level:
+            c += _weight(sgn * (x_in - site_x[q]), D, dr)
+    return c
+
+
+@njit(cache=True)
+def best_site(site_x, site_z, grid, cell_start, order, kind, x, z, flags, level, out_x,
+              out_z, n_out, c2min):
+    """Index of the lattice site below ``level`` farthest from every surviving particle
+    and created row, or -1 when none is farther than sqrt(c2min)."""
+    x0, z0, cs, ncx, ncz = grid[0], grid[1], grid[2], int(grid[3]), int(grid[4])
+    best = -1
+    bd = c2min
+    for q in range(site_x.size):
+        px = site_x[q]
+        pz = site_z[q]
+        if pz >= level:
+            continue
+        d2 = cs * cs
+        for r in range(n_out):
+            ex = out_x[r] - px
+            ez = out_z[r] - pz
+            d2 = min(d2, ex * ex + ez * ez)
+        cx = int(math.floor((px - x0) / cs))
+        cz = int(math.floor((pz - z0) / cs))
+        for dz in range(-1, 2):
+            jz = cz + dz
+            if jz < 0 or jz >= ncz:
+                continue
+            for dx in range(-1, 2):
+                jx = cx + dx
+                if jx < 0 or jx >= ncx:
+                    continue
+                kk = jx + ncx * jz
+                for t in range(cell_start[kk], cell_start[kk + 1]):
+                    j = order[t]
+                    if kind[j] == 1 or (flags[j] & DELETE):
+                        continue
+                    ex = x[j] - px
+                    ez = z[j] - pz
+                    d2 = min(d2, ex * ex + ez * ez)
+        if d2 > bd:
+            bd = d2
+            best = q
+    return best
+
+
+@njit(cache=True)
+def most_crowded(n, kind, x, z, flags, nbr_start, nbr_j, x_in, sgn, D, dr):
+    """Index of the buffer particle (at least dr inside both faces) nearest to another
+    surviving particle, or -1."""
+    best = -1
+    bd = math.inf
+    for i in range(n):
+        if kind[i] != 2 or flags[i] != 0:
+            continue
+        s = sgn * (x_in - x[i])
+        if s < dr or s > D - dr:
+            continue
+        for kk in range(nbr_start[i], nbr_start[i + 1]):
+            j = nbr_j[kk]
+            if j == i or kind[j] == 1 or (flags[j] & DELETE):
+                continue
+            ex = x[i] - x[j]
+            ez = z[i] - z[j]
+            d2 = ex * ex + ez * ez
+            if d2 < bd:
+                bd = d2
+                best = i
+    return best
+
+
+@njit(cache=True)
+def mark_rows(n, kind, x, z, x_in, sgn, D, idx, zs, c):
+    """Append the zone's buffer rows and their z to idx/zs from ``c``; the new count."""
+    for i in range(n):
+        if kind[i] != 2:
+            continue
+        s = sgn * (x_in - x[i])
+        if s > 0.0 and s <= D:
+            idx[c] = i
+            zs[c] = z[i]
+            c += 1
+    return c
+
+
+@njit(cache=True, parallel=True, nogil=True)
+def restore_rows(c, idx, zs, z):
+    """Put the marked particles back on their rows (z) after the drift."""
+    for k in prange(c):
+        z[idx[k]] = zs[k]
+
+
 @njit(cache=True, parallel=True, nogil=True)
 def init_new(a, b, z, rho, p, m, level, rho0, B, xi, g, dr):
     """Hydrostatic density, pressure and mass rho dr^2 of new rows [a, b)."""

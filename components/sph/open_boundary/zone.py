@@ -45,6 +45,7 @@ class Zone:
         order = np.lexsort((X[keep], Z[keep]))  # bottom rows first
         self.site_x = np.ascontiguousarray(X[keep][order])
         self.site_z = np.ascontiguousarray(Z[keep][order])
+        self.ledger = 0.0  # kg/m: imposed mass flux into the fluid minus what crossed
         self.stats = np.zeros(NSTAT)
         self.window = np.zeros(NSTAT + 4)   # + created (translation, lattice), their mass
         self.total = np.zeros(NSTAT + 4)
