@@ -2,8 +2,8 @@
 
 A channel of ~20 k fluid particles (H = 0.2 m, dr = H/45, 2 m long) with the driven inlet
 (uniform inflow 0.1 m/s) and an absorbing passive outlet. After a warm-up (JIT, reported
-apart), ``steps`` steps are timed; the boundary's own timers (before_step + after_step,
-all its kernels and the store compaction/append) are compared with the wall time of the
+apart), ``steps`` steps are timed; the boundary's own timers (before_step, after_drift,
+after_step: all its kernels and the store compaction/append) are compared with the wall time of the
 same steps. Writes benchmarks/results/open_boundary.json.
 
     .venv/bin/python benchmarks/bench_open_boundary.py [--threads N] [--steps N]

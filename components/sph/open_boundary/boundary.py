@@ -27,6 +27,7 @@ after_step(t, dt)
 from __future__ import annotations
 
 import math
+import time
 
 import numpy as np
 
@@ -172,7 +173,6 @@ class OpenBoundary:
 
     # -- hooks -----------------------------------------------------------------------
     def before_step(self, t: float, dt: float) -> None:
-        import time
         t0 = time.perf_counter()
         s = self.store
         n = s.n_owned
@@ -262,9 +262,11 @@ class OpenBoundary:
         carry the imposed w (the fluid next to them sees it) but stay on their rows, so the
         buffer keeps the lattice's number density while eta moves: a column that followed
         w would stretch with the surface and release fewer particles than its volume (a
-        tank filled through it lost 10 % of the inflow)."""
+        tank filled through it got 13 % too little in its second inflow)."""
         if self.n_rows:
+            t0 = time.perf_counter()
             K.restore_rows(self.n_rows, self.rows, self.rows_z, self.store["z"])
+            self.timing["after_s"] += time.perf_counter() - t0
 
     def _control(self, zone: Zone, n: int, dt: float, n0: int, n_out: int) -> tuple[int, int]:
         """Mass-flux control of a driven buffer (``sph.buffer_flux_control = "ledger"``).
@@ -329,7 +331,6 @@ class OpenBoundary:
         self.out_x, self.out_z = ox, oz
 
     def after_step(self, t: float, dt: float) -> None:
-        import time
         t0 = time.perf_counter()
         s = self.store
         n = s.n_owned

@@ -49,7 +49,7 @@ def channel(request):
     s = C.make(p, outlet_absorb_time=3.0, buffer_density=request.param)
     probe = Probe(s)
     rec = {"t": [], "nf": [], "mf": [], "in": [], "out": [], "u": [], "eta": [], "ua": [],
-           "eta_s": []}
+           "eta_s": [], "ledger": []}
     zq = np.linspace(-H + 0.02, -0.03, 6)
 
     def sample(sv):
@@ -64,6 +64,7 @@ def channel(request):
         rec["eta"].append(st["eta"])
         rec["eta_s"].append(st["eta_surface"])
         rec["ua"].append(st["u_alpha"])
+        rec["ledger"].append(d["inlet"]["ledger"])
 
     rec["m0"] = fluid_mass(s)
     rec["mp"] = float(np.median(s.store["m"][: s.store.n][s.store.kind[: s.store.n] == 0]))
@@ -96,6 +97,16 @@ def test_steady_inflow_flux_matches_imposed(channel):
     got = r["in"][i1] - r["in"][i0]
     want = 1000.0 * U * H * (r["t"][i1] - r["t"][i0])
     assert abs(got - want) <= 1000.0 * H * s.p.dr * 1.01, (got, want)
+
+
+def test_ledger_follows_the_imposed_flux(channel):
+    """The buffer's ledger (imposed mass flux into the fluid minus the mass that crossed
+    x0, from t = 0) never owes more than one column of particles (they cross a column at
+    a time): the flux control keeps the transfer on the imposed flux at every sample."""
+    s, r = channel
+    column = 1000.0 * H * s.p.dr
+    print("ledger / column", r["ledger"].min() / column, r["ledger"].max() / column)
+    assert np.max(np.abs(r["ledger"])) <= column + r["mp"], r["ledger"]
 
 
 def test_steady_inflow_velocity_profile(channel):

@@ -1,0 +1,110 @@
+"""Open boundary (issue 3): the driven buffer's kinematics and its mass-flux ledger.
+
+Oracles: closed-form flux integrals, the particles' own positions (a buffer moving on its
+rows keeps them), and the imposed volume of a tank filled through the buffer.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+import pytest
+
+from components.sph.open_boundary import cases as C
+from components.sph.open_boundary import kernels as K
+
+H = 0.2
+
+
+@pytest.fixture(scope="module", autouse=True)
+def one_thread():
+    n = numba.get_num_threads()
+    numba.set_num_threads(1)
+    yield
+    numba.set_num_threads(n)
+
+
+def test_profile_flux_of_a_linear_profile_is_exact():
+    """int_bed^eta rho0 (a + b z) dz, incompressible (B -> inf: rho = rho0), with eta
+    between two profile points: rho0 [a (eta - zb) + b (eta^2 - zb^2) / 2]."""
+    zp = np.linspace(-0.2, 0.1, 31)
+    a, b, zb, eta = 0.3, -0.7, -0.2, 0.0137
+    q = K.profile_flux(zp, a + b * zp, zb, eta, 1000.0, 1e30, 7.0, 9.81)
+    want = 1000.0 * (a * (eta - zb) + 0.5 * b * (eta * eta - zb * zb))
+    assert q == pytest.approx(want, rel=1e-12)
+
+
+def test_profile_flux_uses_the_hydrostatic_density():
+    """u uniform: the flux is U int rho_h dz, between rho0 (eta - zb) U and rho_bed times."""
+    zp = np.linspace(-0.2, 0.1, 61)
+    B = 1000.0 * 14.0 ** 2 / 7.0
+    q = K.profile_flux(zp, np.full(zp.size, 0.5), -0.2, 0.0, 1000.0, B, 7.0, 9.81)
+    _, rho_bed = K.hydrostatic(-0.2, 0.0, 1000.0, B, 7.0, 9.81)
+    assert 1000.0 * 0.2 * 0.5 < q < rho_bed * 0.2 * 0.5
+
+
+def _lifted_tank(motion: str):
+    """A closed tank whose buffer is given w = 0.05 m/s and u = 0 for one window."""
+    p = C.channel_params(H=H, n_depth=10, length=0.4, right="wall")
+    s = C.make(p, buffer_motion=motion)
+    mask = s.boundary.buffer_mask()
+    ids0 = s.store.ids[: s.store.n][mask].copy()
+    z0 = s.store["z"][: s.store.n][mask].copy()
+    C.window(s, lambda t, z: (0.0, np.zeros(z.size), np.full(z.size, 0.05)), 0.02)
+    n = s.store.n
+    mask = s.boundary.buffer_mask()
+    ids1, z1 = s.store.ids[:n][mask], s.store["z"][:n][mask]
+    w1 = s.store["w"][:n][mask]
+    common, i0, i1 = np.intersect1d(ids0, ids1, return_indices=True)
+    return z1[i1] - z0[i0], w1, common.size
+
+
+def test_buffer_rows_stay_on_their_rows():
+    """buffer_motion = "rows": the buffer carries the imposed w but keeps its rows."""
+    dz, w, n = _lifted_tank("rows")
+    assert n > 50
+    assert np.all(dz == 0.0), np.abs(dz).max()
+    assert np.allclose(w, 0.05)
+
+
+def test_buffer_that_follows_w_is_lifted():
+    """buffer_motion = "follow" (the paper's buffer): lifted by w t = 1 mm in 0.02 s."""
+    dz, _, n = _lifted_tank("follow")
+    assert n > 50
+    assert np.allclose(dz, 0.05 * 0.02, atol=1e-9), (dz.min(), dz.max())
+
+
+def _tank_mass(control: str, motion: str, periods: float = 1.0):
+    """Closed tank filled and drained through the buffer (eta = a sin wt, the standing
+    wave's linear field): fluid mass change against the imposed mass flux, in particles."""
+    T, a = 4.0, 0.02
+    p = C.channel_params(H=H, n_depth=10, length=0.44, right="wall")
+    s = C.make(p, buffer_flux_control=control, buffer_motion=motion)
+    xb = float(s.boundary.boundary_x[0])
+    om = 2 * math.pi / T
+    k = C.airy_k(om, H)
+    A = a / math.cos(k * (xb - 0.44))
+    st = s.store
+    n = st.n
+    fl = st.kind[:n] == 0
+    _, u0, w0 = C.standing_field(A, om, k, H, 0.44)(0.0, st["x"][:n][fl], st["z"][:n][fl])
+    st["u"][:n][fl] = u0
+    st["w"][:n][fl] = w0
+    m0 = float(st["m"][:n][fl].sum())
+    mp = 1000.0 * p.dr ** 2
+    C.run(s, C.standing(A, om, k, H, 0.44, xb), periods * T)
+    n = st.n
+    return (float(st["m"][:n][st.kind[:n] == 0].sum()) - m0) / mp
+
+
+def test_tank_keeps_its_water_over_periods():
+    """After whole periods of filling and draining the imposed net flux is zero: the
+    tank holds its initial water within half a particle over 3 periods (dr = H/10).
+    Measured +0.03 particle; without the ledger -1.98 (rows) and -1.01 (the paper's
+    buffer following w); at dr = H/20 the paper's buffer lost 9 in 2 periods
+    (docs/results/sph_open_boundary.md)."""
+    dm = _tank_mass("ledger", "rows", 3.0)
+    print("particles gained", dm)
+    assert abs(dm) <= 0.5, dm
