@@ -41,21 +41,22 @@ def main() -> None:
     C.window(s, state, 0.002)  # JIT warm-up (cache=True: fast after the first run)
     setup_s = time.perf_counter() - t0
     b = s.boundary
-    b.timing.update(before_s=0.0, after_s=0.0, steps=0)
+    b.timing.update(before_s=0.0, drift_s=0.0, after_s=0.0, steps=0)
     steps0 = s.step_count
     t1 = time.perf_counter()
     while s.step_count - steps0 < a.steps:
         C.window(s, state, s.t + 20 * s.dt)
     wall = time.perf_counter() - t1
     nsteps = s.step_count - steps0
-    ob = b.timing["before_s"] + b.timing["after_s"]
+    ob = b.timing["before_s"] + b.timing["drift_s"] + b.timing["after_s"]
     st = s.store
     res = {
         "benchmark": "open_boundary_overhead",
         "n_fluid": st.count(0), "n_buffer": st.count(2), "n_wall": st.count(1),
         "steps": nsteps, "wall_s": wall, "step_ms": 1e3 * wall / nsteps,
         "boundary_s": ob, "boundary_before_s": b.timing["before_s"],
-        "boundary_after_s": b.timing["after_s"], "boundary_fraction": ob / wall,
+        "boundary_after_s": b.timing["after_s"],
+        "boundary_drift_s": b.timing["drift_s"], "boundary_fraction": ob / wall,
         "target_fraction": 0.10,
         "particle_steps_per_s": (st.n - st.count(1)) * nsteps / wall,
         "setup_and_jit_s": setup_s, "threads": numba.get_num_threads(),

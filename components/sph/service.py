@@ -32,7 +32,7 @@ from .solver import Solver
 from .store import BUFFER, FLUID, WALL
 
 EXTRA_FIELDS = ("k", "epsilon", "eps", "nu_t", "gamma")
-CHECKPOINT_FORMAT = 2    # 2: with the open boundary's state
+CHECKPOINT_FORMAT = 3    # 2: with the open boundary's state; 3: and its flux ledgers
 
 
 class SPHService(ParticleModelService):

@@ -38,6 +38,9 @@ from .drive import Drive, profile_points
 from .zone import Zone
 
 Z_ALPHA_BETA = -0.531  # z_alpha = beta h (Nwogu)
+# The ledger acts when the buffer owes this many particles (either way): above 1/2, so
+# that one action (which moves the balance by one) cannot trigger the opposite one.
+LEDGER_ACT = 0.7
 
 
 class OpenBoundary:
@@ -115,7 +118,7 @@ class OpenBoundary:
         self.q_step = 0.0  # imposed mass flux through x0 in this step (kg/m)
         self.out_x = np.zeros(1024)
         self.out_z = np.zeros(1024)
-        self.timing = {"before_s": 0.0, "after_s": 0.0, "steps": 0}
+        self.timing = {"before_s": 0.0, "drift_s": 0.0, "after_s": 0.0, "steps": 0}
         # returned state: sums over the window of dt * (eta, eta_surface, u_alpha), dt
         self.acc = np.zeros(4)
         self.acc_t0 = solver.t
@@ -181,13 +184,14 @@ class OpenBoundary:
         driven = [z for z in self.zones if not z.passive]
         if self.drive is not None:
             self.drive.covers(t, t + dt)
-            self.drive.at(t + 0.5 * dt)
-            self.q_step = dt * K.profile_flux(self.drive.z, self.drive.now[0], self.drive.z_bed,
-                                              self.drive.at(t), self.rho0, self.B, self.xi,
-                                              self.g)
             lv = self.drive.at(t)
             for zone in driven:
                 zone.level = lv
+            if self.cfg.buffer_flux_control == "ledger":
+                d = self.drive
+                d.at(t + 0.5 * dt)  # the velocity the buffer drifts with
+                self.q_step = dt * K.profile_flux(d.z, d.now[0], d.z_bed, lv, lv, self.rho0,
+                                                  self.B, self.xi, self.g)
         for zone in self.zones:
             if zone.passive and self.cfg.outlet_absorb_time > 0:
                 self._absorb(zone, n, dt)
@@ -266,7 +270,7 @@ class OpenBoundary:
         if self.n_rows:
             t0 = time.perf_counter()
             K.restore_rows(self.n_rows, self.rows, self.rows_z, self.store["z"])
-            self.timing["after_s"] += time.perf_counter() - t0
+            self.timing["drift_s"] += time.perf_counter() - t0
 
     def _control(self, zone: Zone, n: int, dt: float, n0: int, n_out: int) -> tuple[int, int]:
         """Mass-flux control of a driven buffer (``sph.buffer_flux_control = "ledger"``).
@@ -275,20 +279,39 @@ class OpenBoundary:
         (sgn dt int rho u dz, bed to eta) minus the mass that crossed. With the face term
         of :func:`kernels.ledger_terms` it is smooth in time, and with the buffer's
         shortfall against a full lattice (smoothed counts) it is what the buffer owes the
-        fluid: one particle or more and the widest lattice hole (wider than
-        ``translation_hole`` dr) gets a particle; minus one or less and the most crowded
+        fluid: ``LEDGER_ACT`` particles or more and the widest lattice hole (wider than
+        ``translation_hole`` dr) gets a particle; as many the other way and the most crowded
         buffer particle goes (counted with the spacing deletions). At most one action a
         step: the correction is one particle, and it shows in the next step's balance.
         Returns (n_out, particles created)."""
         s = self.store
         st = zone.stats
-        zone.ledger += zone.sgn * self.q_step - (st[K.S_MF] - st[K.S_MB])
+        # crossings of the last drift against the flux imposed for it; this step's flux
+        # is booked after the decision (its drift is still to come)
+        zone.ledger -= st[K.S_MF] - st[K.S_MB]
+        m0 = self.rho0 * self.dr ** 2
         face, cnt = K.ledger_terms(n, s.kind, s["x"], s["m"], self.flags, zone.x_in, zone.sgn,
-                                   zone.D, self.dr, self.out_x, n0, n_out)
+                                   zone.D, self.dr, self.out_x, n0, n_out, m0)
         target = K.site_target(zone.site_x, zone.site_z, zone.x_in, zone.sgn, zone.D, self.dr,
                                zone.level)
-        delta = (zone.ledger - face) / (self.rho0 * self.dr ** 2) + target - cnt
-        if delta >= 1.0:
+        bed = zone.bed(zone.x_in)
+        _, rho_mid = K.hydrostatic(0.5 * (bed + zone.level), zone.level, self.rho0, self.B,
+                                   self.xi, self.g)
+        # What the rows cannot carry is bounded: eq. (11) fills the buffer to the rows
+        # below eta, so under a still level within a row cell the imposed flux and the
+        # lattice's differ by up to dr/2 u, which no hole opens to pay; a moving level
+        # pays it back (the rounding averages out), a still one would wind the ledger up.
+        # Beyond one column's mass the debt is dropped and counted (``forgiven``).
+        cap = rho_mid * self.dr * (zone.level - bed)
+        owed = zone.ledger - face
+        if abs(owed) > cap:
+            extra = owed - math.copysign(cap, owed)
+            zone.forgiven += extra
+            zone.ledger -= extra
+            owed -= extra
+        delta = owed / (rho_mid * self.dr ** 2) + target - cnt
+        zone.ledger += zone.sgn * self.q_step
+        if delta >= LEDGER_ACT:
             c2 = (self.cfg.translation_hole * self.dr) ** 2
             sr = self.search
             q = K.best_site(zone.site_x, zone.site_z, sr.grid_params, sr.cell_start, sr.order,
@@ -300,7 +323,7 @@ class OpenBoundary:
                 self.out_x[n_out] = zone.site_x[q]
                 self.out_z[n_out] = zone.site_z[q]
                 return n_out + 1, 1
-        elif delta <= -1.0:
+        elif delta <= -LEDGER_ACT:
             i = K.most_crowded(n, s.kind, s["x"], s["z"], self.flags, self.search.nbr_start,
                                self.search.nbr_j, zone.x_in, zone.sgn, zone.D, self.dr)
             if i >= 0:
@@ -386,7 +409,8 @@ class OpenBoundary:
         outlet's running mean), its window and total counters, the window sums of the
         returned state and the driving window's data. Copies."""
         zones = [{"name": z.name, "level": z.level, "level_ref": z.level_ref,
-                  "u_mean": z.u_mean, "ledger": z.ledger, "window": z.window.copy(),
+                  "u_mean": z.u_mean, "ledger": z.ledger, "forgiven": z.forgiven,
+                  "window": z.window.copy(),
                   "total": z.total.copy()}
                  for z in self.zones]
         d = self.drive
@@ -418,7 +442,7 @@ class OpenBoundary:
         for z, zs in zip(self.zones, state["zones"], strict=True):
             z.level, z.level_ref, z.u_mean = (float(zs[k]) for k in ("level", "level_ref",
                                                                      "u_mean"))
-            z.ledger = float(zs["ledger"])
+            z.ledger, z.forgiven = float(zs["ledger"]), float(zs["forgiven"])
             z.window[:] = np.asarray(zs["window"], dtype=float)
             z.total[:] = np.asarray(zs["total"], dtype=float)
         self.acc[:] = np.asarray(state["acc"], dtype=float)
@@ -442,7 +466,7 @@ class OpenBoundary:
         d: dict = {}
         for z in self.zones:
             d[z.name] = {"window": z.counters(z.window), "total": z.counters(z.total),
-                         "level": z.level, "ledger": z.ledger,
+                         "level": z.level, "ledger": z.ledger, "forgiven": z.forgiven,
                          "n_buffer": int(np.count_nonzero(self._in_zone(z)))}
         d["timing"] = dict(self.timing)
         return d

@@ -293,20 +293,26 @@ def impose_velocity(n, kind, x, z, u, w, x_in, sgn, D, zp0, dzp, prof):
 
 
 @njit(cache=True)
-def profile_flux(zp, up, z_bed, level, rho0, B, xi, g):
-    """Mass flux (kg/m/s) of the profile u(z) (linear between the points zp) through a
-    vertical from the bed to ``level``, with the hydrostatic density of that level."""
+def profile_flux(zp, up, z_bed, z_top, level, rho0, B, xi, g):
+    """Mass flux (kg/m/s) of the profile u(z) (linear between the points zp, constant
+    above the last) through a vertical from the bed to ``z_top``, with the hydrostatic
+    density of the surface ``level``."""
     q = 0.0
     for k in range(zp.size - 1):
         za = max(zp[k], z_bed)
-        zb = min(zp[k + 1], level)
+        zb = min(zp[k + 1], z_top)
         if zb <= za:
             continue
         h = zp[k + 1] - zp[k]
-        for zz, wq in ((za, 0.5), (zb, 0.5)):
+        for zz in (za, zb):
             a = (zz - zp[k]) / h
             _, rh = hydrostatic(zz, level, rho0, B, xi, g)
-            q += wq * (zb - za) * rh * ((1.0 - a) * up[k] + a * up[k + 1])
+            q += 0.5 * (zb - za) * rh * ((1.0 - a) * up[k] + a * up[k + 1])
+    za = max(zp[zp.size - 1], z_bed)
+    if z_top > za:
+        for zz in (za, z_top):
+            _, rh = hydrostatic(zz, level, rho0, B, xi, g)
+            q += 0.5 * (z_top - za) * rh * up[up.size - 1]
     return q
 
 
@@ -317,7 +323,7 @@ def _weight(s, D, dr):
 
 
 @njit(cache=True)
-def ledger_terms(n, kind, x, m, flags, x_in, sgn, D, dr, out_x, a, b):
+def ledger_terms(n, kind, x, m, flags, x_in, sgn, D, dr, out_x, a, b, m_new):
     """(face, count) of the mass-flux controller after this step's flags and creations.
 
     ``face``: the half-hat sum over particles within dr of x_in, + m (1 - s/dr)/2 on the
@@ -325,7 +331,8 @@ def ledger_terms(n, kind, x, m, flags, x_in, sgn, D, dr, out_x, a, b):
     the transfer continuous in time (a lattice column crossing x_in adds its mass in one
     step; with the face term it arrives linearly while the column travels dr).
     ``count``: buffer particles weighted by ``_weight`` (a column entering or leaving at
-    either face counts in as it travels its last dr). Created rows a..b of out_x count.
+    either face counts in as it travels its last dr). Created rows a..b of out_x count,
+    with mass ``m_new`` in the face term.
     """
     face = 0.0
     cnt = 0.0
@@ -348,6 +355,8 @@ def ledger_terms(n, kind, x, m, flags, x_in, sgn, D, dr, out_x, a, b):
             cnt += _weight(s, D, dr)
     for q in range(a, b):
         s = sgn * (x_in - out_x[q])
+        if s < dr:
+            face += 0.5 * m_new * (1.0 - s / dr)
         cnt += _weight(s, D, dr)
     return face, cnt
 

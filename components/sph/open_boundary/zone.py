@@ -46,6 +46,7 @@ class Zone:
         self.site_x = np.ascontiguousarray(X[keep][order])
         self.site_z = np.ascontiguousarray(Z[keep][order])
         self.ledger = 0.0  # kg/m: imposed mass flux into the fluid minus what crossed
+        self.forgiven = 0.0  # kg/m: ledger beyond one column dropped (OpenBoundary._control)
         self.stats = np.zeros(NSTAT)
         self.window = np.zeros(NSTAT + 4)   # + created (translation, lattice), their mass
         self.total = np.zeros(NSTAT + 4)

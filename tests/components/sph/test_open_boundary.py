@@ -320,6 +320,7 @@ def test_checkpoint_restores_the_open_boundary():
     da, db = a.diagnostics()["open_boundary"], b.diagnostics()["open_boundary"]
     for zone in ("inlet", "outlet"):
         assert da[zone]["total"] == db[zone]["total"] and da[zone]["level"] == db[zone]["level"]
+        assert da[zone]["ledger"] == db[zone]["ledger"]
     assert da["inlet"]["total"]["to_fluid"] > 0 and da["inlet"]["total"]["to_buffer"] > 0
 
     taller = {**scene, "sph": {**scene["sph"], "z1": 0.2}}    # more profile points

@@ -27,22 +27,28 @@ def one_thread():
 
 
 def test_profile_flux_of_a_linear_profile_is_exact():
-    """int_bed^eta rho0 (a + b z) dz, incompressible (B -> inf: rho = rho0), with eta
-    between two profile points: rho0 [a (eta - zb) + b (eta^2 - zb^2) / 2]."""
+    """int_bed^top rho0 (a + b z) dz, incompressible (B -> inf: rho = rho0), with the top
+    between two profile points: rho0 [a (top - zb) + b (top^2 - zb^2) / 2]; above the
+    last point the profile is constant."""
     zp = np.linspace(-0.2, 0.1, 31)
-    a, b, zb, eta = 0.3, -0.7, -0.2, 0.0137
-    q = K.profile_flux(zp, a + b * zp, zb, eta, 1000.0, 1e30, 7.0, 9.81)
-    want = 1000.0 * (a * (eta - zb) + 0.5 * b * (eta * eta - zb * zb))
+    a, b, zb, top = 0.3, -0.7, -0.2, 0.0137
+    q = K.profile_flux(zp, a + b * zp, zb, top, top, 1000.0, 1e30, 7.0, 9.81)
+    want = 1000.0 * (a * (top - zb) + 0.5 * b * (top * top - zb * zb))
     assert q == pytest.approx(want, rel=1e-12)
+    q = K.profile_flux(zp, np.full(zp.size, 0.4), zb, 0.13, 0.13, 1000.0, 1e30, 7.0, 9.81)
+    assert q == pytest.approx(1000.0 * 0.4 * 0.33, rel=1e-12)
 
 
 def test_profile_flux_uses_the_hydrostatic_density():
-    """u uniform: the flux is U int rho_h dz, between rho0 (eta - zb) U and rho_bed times."""
+    """u = U: U int rho_h dz with rho_h = rho0 (1 + rho0 g (eta - z) / B)^(1/xi), in closed
+    form U B xi / (g (xi + 1)) [(1 + rho0 g (eta - zb) / B)^((xi + 1) / xi) - 1]."""
     zp = np.linspace(-0.2, 0.1, 61)
-    B = 1000.0 * 14.0 ** 2 / 7.0
-    q = K.profile_flux(zp, np.full(zp.size, 0.5), -0.2, 0.0, 1000.0, B, 7.0, 9.81)
-    _, rho_bed = K.hydrostatic(-0.2, 0.0, 1000.0, B, 7.0, 9.81)
-    assert 1000.0 * 0.2 * 0.5 < q < rho_bed * 0.2 * 0.5
+    rho0, g, xi, U, zb = 1000.0, 9.81, 7.0, 0.5, -0.2
+    B = rho0 * 14.0 ** 2 / xi
+    q = K.profile_flux(zp, np.full(zp.size, U), zb, 0.0, 0.0, rho0, B, xi, g)
+    want = U * B * xi / (g * (xi + 1)) * ((1 + rho0 * g * (0.0 - zb) / B) ** ((xi + 1) / xi)
+                                          - 1)
+    assert q == pytest.approx(want, rel=1e-6)
 
 
 def _lifted_tank(motion: str):
@@ -108,3 +114,31 @@ def test_tank_keeps_its_water_over_periods():
     dm = _tank_mass("ledger", "rows", 3.0)
     print("particles gained", dm)
     assert abs(dm) <= 0.5, dm
+
+
+def test_ledger_off_a_row_face_is_bounded():
+    """Still level 0.4 dr above a row face: eq. (11) fills the buffer to the rows below
+    eta, so the rows carry 0.4 dr u less than the imposed flux and no lattice hole opens
+    to pay it. Uniform inflow of 0.2 m/s (ramped) into a channel with an absorbing outlet
+    for 20 s: the smoothed ledger is held at one column, the dropped
+    debt is counted (``forgiven``, positive: owed to the fluid), the raw ledger stays
+    within 1.5 columns, and the fluid mass follows in - out within one particle."""
+    H_, U, dr = 0.2, 0.2, 0.02
+    eta0 = 0.4 * dr
+    p = C.channel_params(H=H_, n_depth=10, length=0.6, right="outlet", eta0=eta0)
+    s = C.make(p, outlet_absorb_time=3.0, outlet_level=eta0)
+    m0 = float(s.store["m"][: s.store.n][s.store.kind[: s.store.n] == 0].sum())
+    led = []
+    C.run(s, C.ramped(C.uniform(U, eta0), 1.0), 20.0,
+          every=lambda sv: led.append(sv.boundary.diagnostics()["inlet"]["ledger"]),
+          every_dt=0.05)
+    column = 1000.0 * (H_ + eta0) * dr
+    d = s.boundary.diagnostics()
+    print("ledger / column", min(led) / column, max(led) / column,
+          "forgiven / column", d["inlet"]["forgiven"] / column)
+    assert np.max(np.abs(led)) <= 1.5 * column, led
+    assert d["inlet"]["forgiven"] > 0.1 * column
+    n = s.store.n
+    mf = float(s.store["m"][:n][s.store.kind[:n] == 0].sum())
+    net = d["inlet"]["total"]["mass_flux_in"] + d["outlet"]["total"]["mass_flux_in"]
+    assert abs(mf - m0 - net) <= 1000.0 * dr * dr * 1.05

@@ -86,11 +86,10 @@ def _assert_oscillation(r, periods):
 
 
 def _drift(r):
-    """Mass drift: the change of the period-mean fluid mass from the first period. A
-    sample at one instant also holds the columns in transit: particles cross x0 a column
-    at a time, one column is 3.3 % of this channel's water (the period-end values)."""
-    pm = np.array(r["period_mean"])
-    return np.abs(pm - pm[0])
+    """Mass drift: each period's mean fluid mass against the initial mass. A sample at one
+    instant also holds the columns in transit: particles cross x0 a column at a time, and
+    one column is 3.3 % of this channel's water (the period-end values are recorded)."""
+    return np.abs(np.array(r["period_mean"]))
 
 
 @pytest.fixture(scope="module")
