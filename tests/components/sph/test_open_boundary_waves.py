@@ -103,20 +103,23 @@ def test_oscillating_flow_no_holes_no_duplicates(osc2):
 
 
 def test_oscillating_flow_mass_drift_below_1pct(osc2):
-    """Target of the issue: fluid mass drift < 1 % (period means, and every period end
-    within one column in transit)."""
+    """Target of the issue: fluid mass drift < 1 %: the period means (measured -0.04 %,
+    -0.08 %) and the period ends (-0.67 %, +0.33 %; one particle is 0.33 %)."""
     print("period means", osc2["period_mean"], "ends", osc2["mass"])
     assert np.max(_drift(osc2)) < 0.01, osc2["period_mean"]
+    assert np.max(np.abs(osc2["mass"])) < 0.01, osc2["mass"]
 
 
 @pytest.mark.slow
 def test_oscillating_flow_ten_periods():
-    """Ten periods (recorded in docs/results/sph_open_boundary.md): drift of the period
-    means < 1 %, period ends within one column."""
+    """Ten periods (recorded in docs/results/sph_open_boundary.md): the fluid mass at every
+    period end within 1 % of the initial (measured -0.67..+0.67 %) and the period means
+    too (within 0.12 %)."""
     r = oscillation(10)
     print({k: v for k, v in r.items() if k not in ("diag", "t", "m")})
     _assert_oscillation(r, 10)
     assert np.max(_drift(r)) < 0.01, r["period_mean"]
+    assert np.max(np.abs(r["mass"])) < 0.01, r["mass"]
 
 
 COUNTERS = ("to_fluid", "to_buffer", "deleted_outer", "created_translation", "created_lattice")
