@@ -118,7 +118,7 @@ def tank() -> None:
 
     fig, axs = plt.subplots(2, 1, figsize=(8, 5), sharex=True, constrained_layout=True)
     for ax, mode in zip(axs, ("hydrostatic", "extrapolated"), strict=True):
-        r = W.filling(2.0, mode)
+        r = W.filling(3.0, mode)
         ax.plot(r["t"], r["oracle"] / r["a"], "k-", label="linear theory (column mean)")
         ax.plot(r["t"], r["eta"] / r["a"], label="2 x mean particle height")
         ax.plot(r["t"], r["eta_s"] / r["a"], label="SPH surface (fraction 1/2)")
