@@ -248,6 +248,18 @@ class Scene(_T):
             self.sph.buffer_drive_at = "centre"
         return self
 
+    @model_validator(mode="after")
+    def _coupled_buffer_takes_no_ledger(self) -> Scene:
+        """A coupled buffer keeps the mass the fluid lets through: the open boundary's
+        flux ledger (sph.buffer_flux_control) stays off unless the scene asks for it. In
+        one-way coupling the wave model's flux knows nothing of SPH's far wall, so holding
+        SPH to it pumps water in: seed case A one-way at dr = 0.02 went from 3 300 to
+        4 106 particles in 12 s, and one was pushed through the end wall."""
+        if (self.sph is not None and self.sph.buffer_flux_control is None
+                and self.coupling.mode != "none"):
+            self.sph.buffer_flux_control = "none"
+        return self
+
     def resolved(self) -> dict[str, Any]:
         """Plain data for the components and for scene.resolved.toml (unset keys dropped)."""
         return self.model_dump(exclude_none=True)

@@ -187,3 +187,15 @@ def test_feedback_scenes_drive_the_buffer_from_its_centre() -> None:
                 ["sph.buffer_drive_at=face"]).sph.buffer_drive_at == "face"
     with pytest.raises(SceneError, match="buffer_drive_at"):
         load(CONFIGS / "flat_bottom.toml", ["sph.buffer_drive_at=middle"])
+
+
+def test_coupled_scenes_leave_the_ledger_off() -> None:
+    """Coupled buffers keep the mass the fluid lets through: no flux ledger unless the
+    scene asks for it (held to the wave model's flux, seed case A one-way filled SPH's
+    domain); an explicit choice wins, and a bad one is named."""
+    assert load(CONFIGS / "flat_bottom.toml").sph.buffer_flux_control == "none"
+    assert load(CONFIGS / "flat_bottom_two_way.toml").sph.buffer_flux_control == "none"
+    assert load(CONFIGS / "flat_bottom.toml",
+                ["sph.buffer_flux_control=ledger"]).sph.buffer_flux_control == "ledger"
+    with pytest.raises(SceneError, match="buffer_flux_control"):
+        load(CONFIGS / "flat_bottom.toml", ["sph.buffer_flux_control=always"])
