@@ -30,8 +30,13 @@ buffer_motion          str     "rows"           how driven buffer particles move
                                                 fewer particles than its volume)
 buffer_flux_control    str     "ledger"         "ledger": the driven buffer gains or loses a
                                                 particle whenever the mass that crossed x0
-                                                falls one particle behind the imposed flux
-                                                (plus the buffer's own shortfall); "none"
+                                                falls 0.7 particle behind the imposed flux
+                                                (plus the buffer's own shortfall); "none".
+                                                The ledger holds SPH to the imposed flux:
+                                                right when the rest of the domain can take
+                                                it; coupled scenes default to "none" (a
+                                                scene rule: in one-way coupling the flux
+                                                ignores SPH's far wall)
 interface_column       float   4.0              width (in dr) of the fluid column next to
                                                 the buffer where eta is measured
 outlet_mode            str     "passive"        "passive" (velocity mirrored from the fluid)
