@@ -37,9 +37,7 @@ def test_coupling_validation_case_a(validation: dict) -> None:
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, raises=AssertionError,
-                   reason="at H = 0.12 m the wall's standing wave is nonlinear (H/h ~ 0.5) "
-                   "and SPH's reflected wave differs from the weakly nonlinear wave model's "
-                   "by more than 10 % of H (docs/results.md, validation)")
 def test_two_way_at_the_seed_height_within_10pct(validation: dict) -> None:
-    assert validation["two_way_vs_bsq_wall_gm2"] < 0.10       # measured 0.148
+    """The issue's criterion at the seed's H = 0.12 m. Measured 0.080 since the driven
+    buffer moves on its rows (0.148 while it followed w: a strict xfail until then)."""
+    assert validation["two_way_vs_bsq_wall_gm2"] < 0.10
