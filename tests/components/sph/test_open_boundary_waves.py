@@ -180,8 +180,8 @@ def test_buffer_is_filled_up_to_the_imposed_eta(tank):
 
 def test_tank_eta_tracks_imposed_within_5pct(tank):
     """Target of the issue: |eta - eta_linear| <= 5 % of a next to the buffer (rms, one
-    period, dr = H/20). Measured 4.7 % (column estimator) and 4.1 % (SPH surface); the fitted
-    amplitude is 1.0125 a against 1.0119 a of the oracle. It was 6.7 % while the boundary
+    period, dr = H/20). Measured 3.7 % (column estimator) and 4.1 % (SPH surface) with the
+    buffer on its rows and the ledger; 4.7 % / 4.1 % before them. It was 6.7 % while the boundary
     sampled its driving state at the buffer centre: the buffer moves as a piston, so it
     pushed the flux u(x0 - 3 dr) = 1.06 u(x0) into the tank."""
     r = tank
@@ -242,7 +242,8 @@ def wave_fit(t, eta, xg, k, omega, T, xb, a):
 def test_airy_progressive_wave_h_over_50(tmp_path):
     """Airy wave (kh = 1, a/h = 0.05) imposed at the buffer, damping zone + wall at the far
     end, dr = h/50: wave height within 10 % and phase within 5 % of a period along 1.5 L.
-    Measured (h/dr 2.0, 2026-12-18, 3 389 s on one core): 0.908-0.972, -0.013..-0.029."""
+    Measured (h/dr 2.0, 2026-12-18): 0.947-1.022, -0.015..+0.003 with the buffer on its
+    rows and the ledger (3 677 s on a shared core); 0.908-0.972, -0.013..-0.029 before."""
     from components.sph.open_boundary import airy_run
 
     out = tmp_path / "airy50.npz"
