@@ -254,7 +254,8 @@ class Scene(_T):
         flux ledger (sph.buffer_flux_control) stays off unless the scene asks for it. In
         one-way coupling the wave model's flux knows nothing of SPH's far wall, so holding
         SPH to it pumps water in: seed case A one-way at dr = 0.02 went from 3 300 to
-        4 106 particles in 12 s, and one was pushed through the end wall."""
+        4 106 particles in 12 s, and one was pushed through the end wall; two-way with the
+        ledger stopped the same way at 10.8 s (4 077 particles)."""
         if (self.sph is not None and self.sph.buffer_flux_control is None
                 and self.coupling.mode != "none"):
             self.sph.buffer_flux_control = "none"
