@@ -225,7 +225,7 @@ class OpenBoundary:
                                            0.45 * self.dr, tau2_t, tau2, self.out_x,
                                            self.out_z, n0)
             if self.cfg.buffer_flux_control == "ledger" and not zone.passive:
-                n_out, a_c = self._control(zone, n, dt, n0, n_out)
+                n_out, a_c = self._control(zone, n, n0, n_out)
                 a_l += a_c
             levels.append((zone, n0, n_out, a_t, a_l))
         ndel = K.apply_kinds(n, self.flags, kind, self.mask)
@@ -272,7 +272,7 @@ class OpenBoundary:
             K.restore_rows(self.n_rows, self.rows, self.rows_z, self.store["z"])
             self.timing["drift_s"] += time.perf_counter() - t0
 
-    def _control(self, zone: Zone, n: int, dt: float, n0: int, n_out: int) -> tuple[int, int]:
+    def _control(self, zone: Zone, n: int, n0: int, n_out: int) -> tuple[int, int]:
         """Mass-flux control of a driven buffer (``sph.buffer_flux_control = "ledger"``).
 
         The ledger is the mass the imposed profile carried into the fluid through x_in

@@ -169,8 +169,9 @@ def collect(n, kind, x, z, m, flags, x_in, sgn, D, stats, cand_x, cand_z):
 
 
 @njit(cache=True)
-def _free(px, pz, grid, cell_start, order, kind, x, z, flags, tau2):
-    """True when no surviving non-wall particle lies within sqrt(tau2) of (px, pz)."""
+def _nearest2(px, pz, grid, cell_start, order, kind, x, z, flags, d2, stop2):
+    """min(d2, squared distance from (px, pz) to the nearest surviving non-wall particle in
+    the 3 x 3 cells around it); returns as soon as the value falls below ``stop2``."""
     x0, z0, cs, ncx, ncz = grid[0], grid[1], grid[2], int(grid[3]), int(grid[4])
     cx = int(math.floor((px - x0) / cs))
     cz = int(math.floor((pz - z0) / cs))
@@ -189,9 +190,16 @@ def _free(px, pz, grid, cell_start, order, kind, x, z, flags, tau2):
                     continue
                 ex = x[j] - px
                 ez = z[j] - pz
-                if ex * ex + ez * ez < tau2:
-                    return False
-    return True
+                d2 = min(d2, ex * ex + ez * ez)
+                if d2 < stop2:
+                    return d2
+    return d2
+
+
+@njit(cache=True)
+def _free(px, pz, grid, cell_start, order, kind, x, z, flags, tau2):
+    """True when no surviving non-wall particle lies within sqrt(tau2) of (px, pz)."""
+    return _nearest2(px, pz, grid, cell_start, order, kind, x, z, flags, tau2, tau2) >= tau2
 
 
 @njit(cache=True)
@@ -376,7 +384,7 @@ def best_site(site_x, site_z, grid, cell_start, order, kind, x, z, flags, level,
               out_z, n_out, c2min):
     """Index of the lattice site below ``level`` farthest from every surviving particle
     and created row, or -1 when none is farther than sqrt(c2min)."""
-    x0, z0, cs, ncx, ncz = grid[0], grid[1], grid[2], int(grid[3]), int(grid[4])
+    cs = grid[2]
     best = -1
     bd = c2min
     for q in range(site_x.size):
@@ -389,24 +397,8 @@ def best_site(site_x, site_z, grid, cell_start, order, kind, x, z, flags, level,
             ex = out_x[r] - px
             ez = out_z[r] - pz
             d2 = min(d2, ex * ex + ez * ez)
-        cx = int(math.floor((px - x0) / cs))
-        cz = int(math.floor((pz - z0) / cs))
-        for dz in range(-1, 2):
-            jz = cz + dz
-            if jz < 0 or jz >= ncz:
-                continue
-            for dx in range(-1, 2):
-                jx = cx + dx
-                if jx < 0 or jx >= ncx:
-                    continue
-                kk = jx + ncx * jz
-                for t in range(cell_start[kk], cell_start[kk + 1]):
-                    j = order[t]
-                    if kind[j] == 1 or (flags[j] & DELETE):
-                        continue
-                    ex = x[j] - px
-                    ez = z[j] - pz
-                    d2 = min(d2, ex * ex + ez * ez)
+        # stop once this site cannot beat the best so far
+        d2 = _nearest2(px, pz, grid, cell_start, order, kind, x, z, flags, d2, bd)
         if d2 > bd:
             bd = d2
             best = q

@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import math
 
-import numba
 import numpy as np
 import pytest
 
@@ -16,14 +15,6 @@ from components.sph.open_boundary import cases as C
 from components.sph.open_boundary import kernels as K
 
 H = 0.2
-
-
-@pytest.fixture(scope="module", autouse=True)
-def one_thread():
-    n = numba.get_num_threads()
-    numba.set_num_threads(1)
-    yield
-    numba.set_num_threads(n)
 
 
 def test_profile_flux_of_a_linear_profile_is_exact():
