@@ -139,6 +139,10 @@ class SPH(_T):
     outlet_absorb_time: float | None = Field(None, ge=0)
     damping_length: float | None = Field(None, ge=0)
     damping_sigma: float | None = Field(None, gt=0)
+    # dummy walls (sph.walls = "dummy"; components/sph/wall_contact.py)
+    wall_contact_range: float | None = Field(
+        None, ge=0, le=1, description="reach of the wall contact force, in dr (default 0.75; "
+        "0: off; else above 0.5): holds films the mirrored wall pressure cannot")
     # USAW walls (sph.walls = "usaw"; components/sph/usaw/model.py; None: its default)
     usaw_max_segments: int | None = Field(
         None, ge=4, le=256, description="K, most wall segments one particle may see within "

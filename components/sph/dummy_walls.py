@@ -35,6 +35,9 @@ The velocity viscous terms see, ``(ut, wt)``:
 Continuity sees the wall's own velocity ``(u, w)`` (zero for fixed walls). A wall particle
 without fluid neighbours keeps p = 0, rho = rho0. Which lattice nodes become wall
 particles is in ``geometry.py``; ``setup`` computes the mirror points ``xm zm`` once.
+
+A short-range contact force (``wall_contact.py``, ``sph.wall_contact_range``) holds the
+particles the mirrored pressure cannot: films at a few pascals, particles in tension.
 """
 
 from __future__ import annotations
@@ -46,6 +49,9 @@ from .eos import density_of
 from .geometry import nearest_on_segments
 from .point_sums import kernel_moments
 from .units import Model, Unit
+from .wall_contact import CONTACT
+from .wall_contact import check as contact_check
+from .wall_contact import derive as contact_derive
 
 
 @njit(cache=True, inline="always")
@@ -135,4 +141,7 @@ ADAMI = Unit("adami_walls", adami_walls, phase="pair",
              params=("gx", "gz", "rho0", "B", "xi", "noslip", "h"),
              fields=(("xm", 0.0), ("zm", 0.0)), doc=__doc__)
 
-MODEL = Model("dummy", units={"walls": (ADAMI,)}, setup=setup)
+# the contact force (wall_contact.py) runs after the pair sums, so the fused force loop
+# (scheme.FUSIONS) still matches the core forces stage
+MODEL = Model("dummy", units={"walls": (ADAMI,), "post": (CONTACT,)}, setup=setup,
+              derive=contact_derive, check=contact_check)

@@ -28,6 +28,7 @@ WALL_KERNELS = {"dummy": KERNELS, "usaw": (KERNEL_NAME,)}
 # integer?, (SPHParams option, value) the key needs). Defaults live in the models
 # (usaw/model.py DEFAULTS, turbulence/kepsilon.py DEFAULTS); a key left out keeps them.
 MODEL_KEYS: dict[str, tuple[str, bool, tuple[str, str]]] = {
+    "wall_contact_range": ("contact_range", False, ("walls", "dummy")),
     "usaw_max_segments": ("usaw_max_segments", True, ("walls", "usaw")),
     "usaw_wall_dmin": ("usaw_dmin", False, ("walls", "usaw")),
     "usaw_continuity_wall": ("usaw_cwall", False, ("walls", "usaw")),
