@@ -156,8 +156,8 @@ def _model_key_rule(key: str, option: str, value: str, model: str) -> Rule:
 
 
 RULES += tuple(_model_key_rule(k, "walls", "usaw", "USAW wall") for k in USAW_KEYS)
-RULES += (_model_key_rule("wall_contact_range", "walls", "dummy", "dummy wall"),)
 RULES += tuple(_model_key_rule(k, "viscosity", "k-epsilon", "k-epsilon") for k in KEPS_KEYS)
+RULES += (_model_key_rule("wall_contact_range", "walls", "dummy", "dummy wall"),)
 RULES += (Rule(("gauges", "obstacles"),
                 lambda s: any(_inside_surface_piercing_obstacle(s, g.x) for g in s.gauges),
                 "a gauge measures the free surface, and inside an obstacle that pierces still "

@@ -81,7 +81,9 @@ def _break(rule_index: int) -> dict:
                   "eps_min": 1e-12}
     for i, (key, value) in enumerate(model_keys.items(), start=16):
         edits[i] = lambda d, key=key, value=value: d["sph"].update({key: value})
-    edits[16 + len(model_keys)] = lambda d: d.update(
+    edits[16 + len(model_keys)] = lambda d: d["sph"].update(walls="usaw",
+                                                           wall_contact_range=0.75)
+    edits[17 + len(model_keys)] = lambda d: d.update(
         obstacles=[{"polygon": [[1.0, -0.2], [1.1, -0.2], [1.1, 0.1], [1.0, 0.1]]}],
         gauges=[{"name": "in_block", "x": 1.05}])
     edit = edits[rule_index]
