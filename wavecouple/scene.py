@@ -141,7 +141,7 @@ class SPH(_T):
     damping_sigma: float | None = Field(None, gt=0)
     # dummy walls (sph.walls = "dummy"; components/sph/wall_contact.py)
     wall_contact_range: float | None = Field(
-        None, ge=0, le=1, description="reach of the wall contact force, in dr (default 0.75; "
+        None, ge=0, le=0.8, description="reach of the wall contact force, in dr (default 0.75; "
         "0: off; else above 0.5): holds films the mirrored wall pressure cannot")
     # USAW walls (sph.walls = "usaw"; components/sph/usaw/model.py; None: its default)
     usaw_max_segments: int | None = Field(

@@ -57,7 +57,9 @@ Stages of one step (scheme order; the integrator in ``integrator.py`` drives the
     2. ``"state"``   particle units: EOS ``p(rho)`` for fluid/buffer;
     3. ``"walls"``   wall-model units: dummy-particle extrapolation or USAW terms;
     4. ``"forces"``  pair units adding to ``au aw drho`` (and other rates);
-    5. ``"post"``    particle units after the pair sums (gravity, source terms, clipping).
+    5. ``"post"``    units after the pair sums (gravity, source terms, clipping; a pair unit
+                     here, such as the dummy walls' contact force, leaves the forces stage
+                     to the fused loop).
     Time integration (kick-drift-kick) integrates ``u w rho`` of fluid particles plus
     every ``(field, rate)`` pair declared in a unit's ``integrates``; ``x z`` drift with
     ``u w``. Walls (kind 1) never move; buffer particles (kind 2) drift with the

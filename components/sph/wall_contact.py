@@ -10,9 +10,10 @@ sliding off a block in a tank (tests/components/sph/test_wall_contact.py) goes t
 at the downstream corner at -150 Pa, squeezed between two particles of the wall's first
 row. Pressure-free contact forces are the usual remedy (Lennard-Jones walls, Monaghan
 1994; Monaghan & Kajtar 2009); unlike those, this one acts only closer than
-``r_c = wall_contact_range * dr`` (default 0.75) to a wall particle, where no particle of
-a resolved flow is -- the lattice sits at dr from the wall particles, and the fluid kept
-dr/2 off the wall surface stays there -- so it leaves hydrostatics alone:
+``r_c = wall_contact_range * dr`` (default 0.75, at most 0.8) to a wall particle, where
+no particle of a resolved flow is -- the lattice starts at dr from the wall particles, and
+still water relaxed on a 1/3 slope comes to 0.83 dr of them (hence the cap) -- so it
+leaves hydrostatics alone:
 
     a_i += K (1 - r/r_c)^2 (r_i - r_j) / r,    r = |r_i - r_j| < r_c,  j a wall particle
 
@@ -23,9 +24,11 @@ from both; with r_c > dr/2 the row is closed there by a barrier 2 U(dr/2), set t
 kinetic energy of the speed the weakly compressible model bounds the flow by,
 v_c = 0.1 c0:  K = 3 v_c^2 / (4 r_c (1 - dr / (2 r_c))^3). (With r_c = dr/2 the row would
 be open midway: the film in the test passed there.) For seed case B (c0 = 20 m/s,
-dr = 5 mm) K = 2.2e4 m/s^2 at contact, a stiffness period of ~3 ms against a step of
-~0.1 ms; the integrator's 0.25 sqrt(h / |a|) limit applies while it acts.
-``wall_contact_range = 0`` switches it off.
+dr = 5 mm) K = 2.2e4 m/s^2 at contact, a stiffness period of 2-3 ms against a step of
+~0.1 ms; the integrator's 0.25 sqrt(h / |a|) limit applies while it acts. It stops
+motion, it does not hold a steady push of any size: on the way through midway its
+largest push is 0.059 K (1.3e3 m/s^2, 130 g, in case B), against ~500 m/s^2 for a film
+particle at -2 500 Pa. ``wall_contact_range = 0`` switches it off.
 """
 from __future__ import annotations
 
@@ -37,6 +40,7 @@ from numba import njit, prange
 from .units import Unit
 
 DEFAULTS = {"contact_range": 0.75}
+RANGE_MAX = 0.8     # still water on a 1/3 slope relaxes to 0.83 dr of the wall particles
 SPEED_OVER_C0 = 0.1  # v_c / c0: the first wall row stops a particle up to 0.1 c0
 
 
@@ -79,10 +83,10 @@ def derive(params: Mapping[str, float]) -> dict[str, float]:
 
 def check(params: Mapping[str, float]) -> list[str]:
     r = params.get("contact_range", DEFAULTS["contact_range"])
-    if not (r == 0.0 or 0.5 < r <= 1.0):
-        return [f"sph.wall_contact_range={r:g}: expected 0 (off) or 0.5 < value <= 1 (dr; "
-                "at 1/2 or less the first wall row is open midway between its particles, "
-                "above 1 the force pushes the fluid lattice at rest)"]
+    if not (r == 0.0 or 0.5 < r <= RANGE_MAX):
+        return [f"sph.wall_contact_range={r:g}: expected 0 (off) or 0.5 < value <= "
+                f"{RANGE_MAX:g} (dr; at 1/2 or less the first wall row is open midway between "
+                "its particles, above it the force pushes still water on a slope)"]
     return []
 
 

@@ -115,7 +115,7 @@ def _film_over_block(range_: float | None, speed: float):
     sc["sph"]["fluid"] = [{"box": [0.05, 0.1, 0.12, 0.1 + 3 * dr]}]
     if range_ is not None:
         sc["sph"]["wall_contact_range"] = range_
-    s = Solver(params_from_scene(sc, check=False))   # c0 is set for the film, not H
+    s = Solver(params_from_scene(sc))
     st = s.store
     st["u"][:st.n][st.kind[:st.n] == FLUID] = speed
     s.scheme.evaluate()
@@ -128,7 +128,7 @@ def _closest_to_wall(s: Solver) -> float:
     x, z = st["x"][:st.n], st["z"][:st.n]
     fx, fz = x[k == FLUID], z[k == FLUID]
     wx, wz = x[k == 1], z[k == 1]
-    near = (wx > 0.03) & (wx < 0.14) & (wz > 0.03)   # the block's wall particles
+    near = wz > -3.0 * s.p.dr                     # the block and the bed's first rows
     d2 = (fx[:, None] - wx[near][None, :]) ** 2 + (fz[:, None] - wz[near][None, :]) ** 2
     return float(np.sqrt(d2.min()))
 
@@ -137,9 +137,9 @@ def _closest_to_wall(s: Solver) -> float:
 def test_film_over_a_corner_stays_out_of_the_block(speed):
     """Seed case B's failure in small: a thin film leaving a block's top over its corner
     is in tension (-150 .. -2 500 Pa), the dummy wall (p_w >= 0) lets a particle through
-    between two first-row wall particles within 0.25 s; the contact force holds the film
-    beyond 0.55 dr of every wall particle (the gap midway in a row is at 0.5 dr) for
-    0.6 s (the film is on the bed by then)."""
+    between two first-row wall particles within 0.25 s; with the contact force the film
+    never reaches the way through a wall row (midway between two of its particles, at
+    0.5 dr from both) over 0.6 s: on the block's corner, or on the bed where it lands."""
     s = _film_over_block(0.0, speed)
     with pytest.raises(RuntimeError, match="inside a wall"):
         while s.t < 0.25:
@@ -148,14 +148,13 @@ def test_film_over_a_corner_stays_out_of_the_block(speed):
     closest = math.inf
     while s.t < 0.6:
         s.step(s.dt)
-        if s.step_count % 10 == 0:
-            closest = min(closest, _closest_to_wall(s))
-    assert closest > 0.55 * s.p.dr, closest / s.p.dr   # the way through is at 0.5 dr
+        closest = min(closest, _closest_to_wall(s))
+    assert closest > 0.52 * s.p.dr, closest / s.p.dr
 
 
 def test_range_checked_and_read_only_by_dummy_walls():
     sc = tank_scene()
-    for bad in (1.5, 0.5, 0.2):
+    for bad in (0.9, 0.5, 0.2):
         sc["sph"]["wall_contact_range"] = bad
         errs = check_scene(sc)
         assert any(f"sph.wall_contact_range={bad:g}: expected" in e for e in errs), errs
@@ -166,3 +165,24 @@ def test_range_checked_and_read_only_by_dummy_walls():
     p = params_from_scene(tank_scene(wall_contact_range=0.6))
     q = derive_params(p, models_for(p))
     assert q["contact_rc"] == pytest.approx(0.6 * p.dr)
+
+
+def test_key_reaches_the_running_solver_and_usaw_has_no_contact():
+    """Scene file -> schema -> rules -> SPHService.setup -> the scheme's stages and table."""
+    from components.sph.service import SPHService
+    from wavecouple import scene_rules
+    from wavecouple.scene import parse
+
+    data = tank_scene(H=0.2, n_depth=10, width=0.4, wall_contact_range=0.6)
+    data["scene"]["duration"] = 0.01
+    scene = parse(data)
+    assert scene_rules.validate(scene) == []
+    svc = SPHService()
+    svc.setup(scene.resolved())
+    sch = svc.solver.scheme
+    assert "wall_contact" in [u.name for u in sch.stages["post"]]
+    assert sch.params["contact_rc"] == pytest.approx(0.6 * svc.solver.p.dr)
+    usaw = Solver(params_from_scene(tank_scene(H=0.2, n_depth=10, width=0.4, walls="usaw",
+                                               h_over_dr=1.5)))
+    assert "wall_contact" not in [u.name for u in usaw.scheme.units()]
+    assert "contact_rc" not in usaw.scheme.params
