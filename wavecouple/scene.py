@@ -126,7 +126,7 @@ class SPH(_T):
     # open boundary (components/sph/open_boundary/config.py documents each; None: its default)
     buffer_density: Literal["hydrostatic", "extrapolated"] | None = None
     buffer_drive_at: Literal["face", "centre"] | None = None
-    buffer_motion: Literal["rows", "follow"] | None = None
+    buffer_motion: Literal["rows", "horizontal", "follow"] | None = None
     buffer_flux_control: Literal["ledger", "none"] | None = None
     buffer_hole: float | None = Field(None, gt=0)
     translation_hole: float | None = Field(None, gt=0)

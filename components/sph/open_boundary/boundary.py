@@ -41,6 +41,10 @@ Z_ALPHA_BETA = -0.531  # z_alpha = beta h (Nwogu)
 # The ledger acts when the buffer owes this many particles (either way): above 1/2, so
 # that one action (which moves the balance by one) cannot trigger the opposite one.
 LEDGER_ACT = 0.7
+# sph.buffer_motion -> factor on the imposed w the driven buffer carries: "rows" shows it
+# to the fluid but keeps the particles on their rows (after_drift), "horizontal" carries
+# the w it moves with (0), "follow" moves with it (docs/results/sph_open_boundary.md, Airy)
+W_SHOWN = {"rows": 1.0, "horizontal": 0.0, "follow": 1.0}
 
 
 class OpenBoundary:
@@ -252,7 +256,7 @@ class OpenBoundary:
             for zone in driven:
                 K.impose_velocity(s.n_owned, s.kind, s["x"], s["z"], s["u"], s["w"],
                                   zone.x_in, zone.sgn, zone.D, zp[0], zp[1] - zp[0],
-                                  self.drive.now)
+                                  self.drive.now, W_SHOWN[self.cfg.buffer_motion])
         self.n_rows = 0
         if self.cfg.buffer_motion == "rows":
             for zone in driven:

@@ -23,11 +23,14 @@ buffer_drive_at        str     "face"           where the driving state is asked
                                                 wave model's end node at x0 carries SPH's
                                                 own feedback)
 buffer_motion          str     "rows"           how driven buffer particles move: "rows"
-                                                (horizontally with u(z), on their rows; the
-                                                top row is added / removed as eta passes it)
-                                                or "follow" (with u(z) and w(z); a column
-                                                then stretches with the surface and carries
-                                                fewer particles than its volume)
+                                                (horizontally with u(z), on their rows,
+                                                carrying the imposed w for the fluid beside
+                                                them; the top row is added / removed as eta
+                                                passes it), "horizontal" (the same, but
+                                                carrying w = 0, the velocity they move
+                                                with) or "follow" (with u(z) and w(z); a
+                                                column then stretches with the surface and
+                                                carries fewer particles than its volume)
 buffer_flux_control    str     "ledger"         "ledger": the driven buffer gains or loses a
                                                 particle whenever the mass that crossed x0
                                                 falls 0.7 particle behind the imposed flux
@@ -94,7 +97,7 @@ _FLOATS = ("buffer_hole", "buffer_min_spacing", "translation_hole", "interface_c
 _INTS = ("buffer_layers", "outlet_layers")
 OUTLET_MODES = ("passive", "driven")
 DRIVE_AT = ("face", "centre")
-MOTIONS = ("rows", "follow")
+MOTIONS = ("rows", "horizontal", "follow")
 FLUX_CONTROLS = ("ledger", "none")
 _CHOICES = {"buffer_density": DENSITY_MODES, "outlet_density": DENSITY_MODES,
             "outlet_mode": OUTLET_MODES, "buffer_drive_at": DRIVE_AT,

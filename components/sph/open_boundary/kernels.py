@@ -277,8 +277,9 @@ def clear_flags(n, flags):
 
 
 @njit(cache=True, parallel=True, nogil=True)
-def impose_velocity(n, kind, x, z, u, w, x_in, sgn, D, zp0, dzp, prof):
-    """u, w of the zone's buffer particles: profile prof[0|1, p] linear in z (step 10)."""
+def impose_velocity(n, kind, x, z, u, w, x_in, sgn, D, zp0, dzp, prof, w_on):
+    """u, w of the zone's buffer particles: profile prof[0|1, p] linear in z (step 10);
+    w times ``w_on`` (0: the buffer moves horizontally and carries the w it moves with)."""
     npt = prof.shape[1]
     for i in prange(n):
         if kind[i] != 2:
@@ -297,7 +298,7 @@ def impose_velocity(n, kind, x, z, u, w, x_in, sgn, D, zp0, dzp, prof):
         else:
             a = q - k
         u[i] = (1.0 - a) * prof[0, k] + a * prof[0, k + 1]
-        w[i] = (1.0 - a) * prof[1, k] + a * prof[1, k + 1]
+        w[i] = w_on * ((1.0 - a) * prof[1, k] + a * prof[1, k + 1])
 
 
 @njit(cache=True)

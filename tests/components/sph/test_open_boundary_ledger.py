@@ -66,6 +66,14 @@ def test_buffer_rows_stay_on_their_rows():
     assert np.allclose(w, 0.05)
 
 
+def test_horizontal_buffer_carries_the_w_it_moves_with():
+    """buffer_motion = "horizontal": on its rows, and w = 0 (its own motion)."""
+    dz, w, n = _lifted_tank("horizontal")
+    assert n > 50
+    assert np.all(dz == 0.0), np.abs(dz).max()
+    assert np.all(w == 0.0)
+
+
 def test_buffer_that_follows_w_is_lifted():
     """buffer_motion = "follow" (the paper's buffer): lifted by w t = 1 mm in 0.02 s."""
     dz, _, n = _lifted_tank("follow")
