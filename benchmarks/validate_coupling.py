@@ -48,8 +48,11 @@ ONE_WAY_WALL = ["coupling.mode=one-way", "boussinesq.right=sponge", "boussinesq.
                 "bathymetry.points=[[-10.0,-0.5],[3.0,-0.5]]"]
 
 
+SPH_SET: list[str] = []    # --set: extra [sph] overrides of every coupled run
+
+
 def coarse(dr: float) -> list[str]:
-    return [f"sph.dr={dr}"]
+    return [f"sph.dr={dr}"] + SPH_SET
 
 
 def rms(a: np.ndarray) -> float:
@@ -93,7 +96,14 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--out", type=Path, default=Path("out/validate_coupling"))
     ap.add_argument("--skip-state", action="store_true",
                     help="leave out the two-way run with the Dirichlet state end")
+    ap.add_argument("--set", action="append", default=[], metavar="sph.KEY=VALUE",
+                    help="override an [sph] key in every coupled run (e.g. "
+                         "sph.buffer_motion=horizontal); wave-model references unchanged")
     ns = ap.parse_args(argv)
+    bad = [k for k in ns.set if not k.startswith("sph.")]
+    if bad:
+        ap.error(f"--set {bad[0]!r}: only sph.KEY=VALUE (the references are wave-model runs)")
+    SPH_SET[:] = ns.set
     d, out = ns.duration, ns.out
     dur = [f"scene.duration={d}"]
     runs = {
