@@ -25,7 +25,10 @@ BOUSSINESQ_DEFAULTS = {
     "model": "nwogu", "x0": None, "x1": None, "nx": 250, "dt": 0.02,
     "left": "sponge", "right": "sponge", "sponge": {},
     "tolerance": 1e-4,        # corrector: relative change in eta and u
-    "max_iterations": 30,     # corrector iteration cap
+    # corrector iteration cap; 50, not 30: the implicit coupler's first window restarts
+    # the wave model on SPH's interface state and took 35 there (case B study, 2026-12-18);
+    # a step that converges stops at the tolerance, whatever the cap
+    "max_iterations": 50,
     "sponge_strength": None,  # peak damping rate (1/s); default 2 omega_peak, capped by dt
     "sponge_A": 5.0, "sponge_R": 0.85,   # FUNWAVE's sponge shape
     "breaking_eta_t": 0.65,   # Kennedy et al. (2000) onset: eta_t > this sqrt(g h)
