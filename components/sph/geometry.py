@@ -24,6 +24,9 @@ import numpy as np
 from numba import njit
 
 SOLID_DISTANCE_MIN = 0.45  # fluid nodes closer than this (in dr) to a wall are dropped
+# a fluid box's top may lie this far (in dr) off the particle rows: each row carries dr of
+# depth, so the filled water ends on a row face, up to dr / 2 from the top asked for
+LEVEL_TOLERANCE = 0.1
 
 
 @dataclass
@@ -135,7 +138,40 @@ def check_geometry(p) -> list[str]:
     for i, b in enumerate(p.fluid):
         if b[2] - b[0] < 2 * p.dr or b[3] - b[1] < 2 * p.dr:
             e.append(f"sph.fluid[{i}].box={list(b)}: thinner than 2 dr (dr={p.dr})")
+    if not e:
+        z_ref = build_geometry(p).z_ref
+        for i, b in enumerate(p.fluid):
+            off = level_offset(b[3], z_ref, p.dr)
+            if abs(off) > LEVEL_TOLERANCE * p.dr:
+                lo, hi = fitting_dr(b[3] - z_ref, p.dr)
+                e.append(f"sph.fluid[{i}] top z = {b[3]:g} m (in a coupled scene without "
+                         "[[sph.fluid]]: the still-water level) is "
+                         f"{off / p.dr:+.2f} dr off the particle rows (nodes at z_ref + "
+                         f"(j + 1/2) dr, z_ref = {z_ref:g} m the lowest bed point): the SPH "
+                         f"water would start {abs(off) * 1e3:.3g} mm too "
+                         f"{'low' if off < 0 else 'high'} (tolerance {LEVEL_TOLERANCE:g} dr); "
+                         f"sph.dr = {lo:.6g} or {hi:.6g} fits")
     return e
+
+
+def level_offset(top: float, z_ref: float, dr: float) -> float:
+    """Where the water a box fills up to ``top`` really ends, minus ``top`` (m): the box
+    keeps lattice nodes z_ref + (j + 1/2) dr below its top, and each carries dr of depth,
+    so the filled water ends at z_ref + (j_max + 1) dr; |offset| <= dr / 2."""
+    j = math.floor((top - z_ref) / dr - 0.5 - 1e-9)
+    return z_ref + (j + 1) * dr - top
+
+
+def fitting_dr(depth: float, dr: float) -> tuple[float, float]:
+    """The spacings just above and just below ``dr`` that put a whole number of rows in
+    ``depth``: depth / n and depth / (n + 1), n = floor(depth / dr) >= 1."""
+    n = max(math.floor(depth / dr), 1)
+    return depth / n, depth / (n + 1)
+
+
+def fit_dr(depth: float, dr: float) -> float:
+    """The spacing nearest ``dr`` that puts a whole number of rows in ``depth``."""
+    return depth / max(round(depth / dr), 1)
 
 
 def build_geometry(p) -> Geometry:

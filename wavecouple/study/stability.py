@@ -24,7 +24,7 @@ import numpy as np
 
 from wavecouple.scene import Scene
 from wavecouple.study import runner
-from wavecouple.study.variants import Variant, bsq_only, depth_at
+from wavecouple.study.variants import Variant, bsq_only, depth_at, on_lattice
 
 LABELS = ("ok", "breaking", "bsq-blowup", "sph-unstable", "coupling-diverged", "mass-loss",
           "invalid", "failed")
@@ -157,7 +157,8 @@ def sph_sweep(base: Scene, drs: list[float], c0s: list[float], windows: list[flo
     """The coupled (or SPH-only) scene over dr x c0, and over the exchange window."""
     out = []
     d0 = base.resolved()
-    for dr in drs:
+    for dr_asked in drs:
+        dr = on_lattice(d0, dr_asked)
         for c0 in c0s:
             d = copy.deepcopy(d0)
             d["sph"].update(dr=dr, c0=c0)

@@ -72,15 +72,29 @@ def _set_bsq_extent(d: dict, x1: float, dx: float) -> None:
     b["nx"] = int(round((x1 - b["x0"]) / dx)) + 1
 
 
+def on_lattice(d: dict, dr: float) -> float:
+    """The spacing nearest ``dr`` that puts the water level of scene dict ``d`` (its first
+    [[sph.fluid]] top, else the still level z = 0) on a particle row face: the SPH
+    component refuses a level more than 0.1 dr off (components/sph/geometry.py), and a
+    coarser copy of a scene must keep its water depth."""
+    from components.sph.geometry import build_geometry, fit_dr
+    from components.sph.params import params_from_scene
+
+    p = params_from_scene({**d, "sph": {**d["sph"], "dr": dr}}, check=False)
+    tops = [b[3] for b in p.fluid] or [0.0]
+    return fit_dr(tops[0] - build_geometry(p).z_ref, dr)
+
+
 def coupled(base: Scene, mode: str, x_interface: float, dr: float, name: str) -> Variant:
-    """The base scene with the interface at ``x_interface`` and SPH at ``dr``."""
+    """The base scene with the interface at ``x_interface`` and SPH at about ``dr`` (the
+    nearest spacing that fits the depth: ``on_lattice``)."""
     d = copy.deepcopy(base.resolved())
     pts = d["bathymetry"]["points"]
     dx = _dx(d, pts)
     s, b = d["sph"], d["boussinesq"]
-    s["dr"] = dr
     s["x0"] = round(x_interface, 9)
     s.pop("fluid", None)             # a coupled domain starts full of still water (schema)
+    s["dr"] = dr = on_lattice(d, dr)
     L = airy_wavelength(d["waves"]["period"], depth_at(pts, x_interface), d["scene"]["g"]) \
         if d["waves"].get("period") else 2.0
     sponge = b.setdefault("sponge", {})

@@ -195,3 +195,38 @@ def test_wavecouple_validate_lists_model_checks(tmp_path):
     out = " ".join((r.stdout + r.stderr).split())
     assert r.returncode == 2, out
     assert "sph.h_over_dr=2.2: USAW segments of length dr need 1 <= h/dr <= 2" in out
+
+
+def test_a_water_level_off_the_particle_rows_is_refused_with_the_spacings_that_fit():
+    """Each lattice row carries dr of depth, so the filled water ends on a row face: seed
+    case B's 0.465 m at dr = 0.01 (46.5 rows) would start 5 mm low. The message names the
+    box, the offset and the spacings that fit (0.465 / 46 and / 47)."""
+    from components.sph.geometry import fitting_dr, level_offset
+
+    assert level_offset(0.0, -0.465, 0.01) == pytest.approx(-0.005)
+    assert level_offset(0.0, -0.465, 0.005) == pytest.approx(0.0, abs=1e-15)
+    assert level_offset(0.0, -0.465, 0.02) == pytest.approx(-0.005)       # 23.25 rows
+    assert level_offset(0.3, 0.0, 0.04) == pytest.approx(-0.02)           # 7.5 rows: down
+    assert level_offset(0.31, 0.0, 0.04) == pytest.approx(0.01)           # 7.75: up
+    assert fitting_dr(0.465, 0.01) == pytest.approx((0.465 / 46, 0.465 / 47))
+    s = tank_scene(H=0.465, n_depth=93)
+    s["sph"]["dr"] = 0.01
+    msgs = check_scene(s)
+    assert len(msgs) == 1 and "sph.fluid[0] top z = 0.465" in msgs[0], msgs
+    assert "-0.50 dr" in msgs[0] and "5 mm too low" in msgs[0], msgs
+    assert "0.0101087 or 0.00989362" in msgs[0], msgs
+    s["sph"]["dr"] = 0.465 / 46 * (1 + 0.09 / 46)        # 0.09 dr off: within tolerance
+    assert check_scene(s) == []
+
+
+def test_a_fitted_spacing_fills_the_box_volume():
+    """Oracle: the box's area. At dr = 0.465 / 47 a tank 100 dr wide holds 47 rows, i.e.
+    n dr^2 = 0.465 m x 100 dr; at 0.01 it would hold 46 rows, 0.46 m."""
+    from components.sph.geometry import build_geometry, fluid_particles
+
+    dr = 0.465 / 47
+    s = tank_scene(H=0.465, n_depth=47, width=100 * dr)
+    p = params_from_scene(s)
+    x, z, _ = fluid_particles(build_geometry(p), p)
+    assert x.size * p.dr ** 2 == pytest.approx(0.465 * 100 * dr, rel=1e-9)
+    assert z.max() + p.dr / 2 == pytest.approx(0.465, abs=1e-12)
