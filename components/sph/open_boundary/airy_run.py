@@ -22,6 +22,7 @@ import numpy as np
 from ..diagnostics import Probe
 from ..params import DEFAULT_H_OVER_DR
 from . import cases as C
+from .config import BoundaryConfig
 
 H, KH, A = 0.2, 1.0, 0.01
 CURRENT_Z = np.arange(-H, -A - 1e-9, 0.02)    # bin edges, bed to below the trough
@@ -40,7 +41,7 @@ def strip_current(x, z, u, kind, xa: float) -> np.ndarray:
 
 
 def setup(n_depth: int, sigma: float = 20.0, mode: str = "extrapolated",
-          motion: str = "rows"):
+          motion: str = BoundaryConfig.buffer_motion):
     k = KH / H
     L = 2 * math.pi / k
     omega = math.sqrt(9.81 * k * math.tanh(k * H))
@@ -56,7 +57,7 @@ def setup(n_depth: int, sigma: float = 20.0, mode: str = "extrapolated",
 
 
 def main(n_depth: int, out: str, periods: float = 7.0, sigma: float = 20.0,
-         mode: str = "extrapolated", motion: str = "rows") -> None:
+         mode: str = "extrapolated", motion: str = BoundaryConfig.buffer_motion) -> None:
     s, state, info = setup(n_depth, sigma, mode, motion)
     pr = Probe(s)
     xg = np.linspace(0.1 * info["L"], 1.5 * info["L"] - 0.05, 15)
@@ -96,4 +97,4 @@ if __name__ == "__main__":
     main(int(sys.argv[1]), sys.argv[2], float(sys.argv[3]) if len(sys.argv) > 3 else 7.0,
          float(sys.argv[4]) if len(sys.argv) > 4 else 20.0,
          sys.argv[5] if len(sys.argv) > 5 else "extrapolated",
-         sys.argv[6] if len(sys.argv) > 6 else "rows")
+         sys.argv[6] if len(sys.argv) > 6 else BoundaryConfig.buffer_motion)

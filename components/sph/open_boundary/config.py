@@ -22,15 +22,16 @@ buffer_drive_at        str     "face"           where the driving state is asked
                                                 (x0 - D/2; for two-way coupling, where the
                                                 wave model's end node at x0 carries SPH's
                                                 own feedback)
-buffer_motion          str     "rows"           how driven buffer particles move: "rows"
-                                                (horizontally with u(z), on their rows,
-                                                carrying the imposed w for the fluid beside
-                                                them; the top row is added / removed as eta
-                                                passes it), "horizontal" (the same, but
-                                                carrying w = 0, the velocity they move
-                                                with) or "follow" (with u(z) and w(z); a
-                                                column then stretches with the surface and
-                                                carries fewer particles than its volume)
+buffer_motion          str     "horizontal"     how driven buffer particles move:
+                                                "horizontal" (with u(z), on their rows, the
+                                                top row added / removed as eta passes it,
+                                                carrying w = 0: the velocity they move
+                                                with), "rows" (the same, but carrying the
+                                                imposed w they do not move with: it drives
+                                                a near-bed current next to the buffer) or
+                                                "follow" (with u(z) and w(z); a column then
+                                                stretches with the surface and carries
+                                                fewer particles than its volume)
 buffer_flux_control    str     "ledger"         "ledger": the driven buffer gains or loses a
                                                 particle whenever the mass that crossed x0
                                                 falls 0.7 particle behind the imposed flux
@@ -77,7 +78,7 @@ class BoundaryConfig:
     buffer_layers: int = 6
     buffer_density: str = "extrapolated"
     buffer_drive_at: str = "face"
-    buffer_motion: str = "rows"
+    buffer_motion: str = "horizontal"
     buffer_flux_control: str = "ledger"
     buffer_hole: float = 0.9
     buffer_min_spacing: float = 0.5
@@ -97,7 +98,7 @@ _FLOATS = ("buffer_hole", "buffer_min_spacing", "translation_hole", "interface_c
 _INTS = ("buffer_layers", "outlet_layers")
 OUTLET_MODES = ("passive", "driven")
 DRIVE_AT = ("face", "centre")
-MOTIONS = ("rows", "horizontal", "follow")
+MOTIONS = ("horizontal", "rows", "follow")
 FLUX_CONTROLS = ("ledger", "none")
 _CHOICES = {"buffer_density": DENSITY_MODES, "outlet_density": DENSITY_MODES,
             "outlet_mode": OUTLET_MODES, "buffer_drive_at": DRIVE_AT,

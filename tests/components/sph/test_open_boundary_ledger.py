@@ -81,9 +81,10 @@ def test_buffer_that_follows_w_is_lifted():
     assert np.allclose(dz, 0.05 * 0.02, atol=1e-9), (dz.min(), dz.max())
 
 
-def _tank_mass(control: str, motion: str, periods: float = 1.0):
+def _tank_mass(control: str, motion: str, periods: int = 1) -> list[float]:
     """Closed tank filled and drained through the buffer (eta = a sin wt, the standing
-    wave's linear field): fluid mass change against the imposed mass flux, in particles."""
+    wave's linear field): fluid mass change against the imposed mass flux, in particles,
+    at the end of each period (where the imposed net flux is zero)."""
     T, a = 4.0, 0.02
     p = C.channel_params(H=H, n_depth=10, length=0.44, right="wall")
     s = C.make(p, buffer_flux_control=control, buffer_motion=motion)
@@ -99,20 +100,31 @@ def _tank_mass(control: str, motion: str, periods: float = 1.0):
     st["w"][:n][fl] = w0
     m0 = float(st["m"][:n][fl].sum())
     mp = 1000.0 * p.dr ** 2
-    C.run(s, C.standing(A, om, k, H, 0.44, xb), periods * T)
-    n = st.n
-    return (float(st["m"][:n][st.kind[:n] == 0].sum()) - m0) / mp
+    out: list[float] = []
+
+    def rec(sv) -> None:
+        if sv.t > 0.5 * T and abs(sv.t / T - round(sv.t / T)) < 1e-6:
+            n = sv.store.n
+            out.append((float(sv.store["m"][:n][sv.store.kind[:n] == 0].sum()) - m0) / mp)
+
+    C.run(s, C.standing(A, om, k, H, 0.44, xb), periods * T, every=rec, every_dt=T)
+    assert len(out) == periods, out
+    return out
 
 
-def test_tank_keeps_its_water_over_periods():
-    """After whole periods of filling and draining the imposed net flux is zero: the
-    tank holds its initial water within half a particle over 3 periods (dr = H/10).
-    Measured +0.03 particle; without the ledger -1.98 (rows) and -1.01 (the paper's
-    buffer following w); at dr = H/20 the paper's buffer lost 9 in 2 periods
-    (docs/results/sph_open_boundary.md)."""
-    dm = _tank_mass("ledger", "rows", 3.0)
-    print("particles gained", dm)
-    assert abs(dm) <= 0.5, dm
+@pytest.mark.parametrize("motion", ["horizontal", "rows"])
+def test_tank_keeps_its_water_over_periods(motion):
+    """After whole periods of filling and draining the imposed net flux is zero: with the
+    ledger the tank holds its initial water within one particle (the ledger's quantum: it
+    acts 0.7 particle behind) at every period end over 4 periods (dr = H/10), without
+    drift (mean within half a particle). Measured: horizontal 0, 0, +1.01, 0; rows
+    +1.01, +0.01, +0.00, -0.99. Without the ledger the rows lost 1.98 particles in 3
+    periods and the paper's buffer following w 1.01; at dr = H/20 the paper's buffer lost
+    9 in 2 periods (docs/results/sph_open_boundary.md)."""
+    dm = _tank_mass("ledger", motion, 4)
+    print("particles gained per period end", np.round(dm, 3))
+    assert max(abs(d) for d in dm) <= 1.05, dm
+    assert abs(float(np.mean(dm))) <= 0.5, dm
 
 
 def test_ledger_off_a_row_face_is_bounded():

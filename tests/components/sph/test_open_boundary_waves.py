@@ -242,8 +242,9 @@ def wave_fit(t, eta, xg, k, omega, T, xb, a):
 def test_airy_progressive_wave_h_over_50(tmp_path):
     """Airy wave (kh = 1, a/h = 0.05) imposed at the buffer, damping zone + wall at the far
     end, dr = h/50: wave height within 10 % and phase within 5 % of a period along 1.5 L.
-    Measured (h/dr 2.0, 2026-12-18): 0.947-1.022, -0.015..+0.003 with the buffer on its
-    rows and the ledger (3 677 s on a shared core); 0.908-0.972, -0.013..-0.029 before."""
+    Measured (h/dr 2.0, 2026-12-18): 0.937-1.011, -0.016..+0.002 with the horizontal
+    buffer (the default; 3 663 s on a shared core); 0.947-1.022, -0.015..+0.003 with the
+    rows (3 677 s); 0.908-0.972, -0.013..-0.029 before the ledger."""
     from components.sph.open_boundary import airy_run
 
     out = tmp_path / "airy50.npz"
