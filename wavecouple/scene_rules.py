@@ -199,4 +199,8 @@ def warnings(scene: Scene) -> list[str]:
         from components.boussinesq.config import read_settings
 
         out += list(read_settings(scene.resolved()).warnings)
+    if scene.sph is not None:
+        from components.sph.params import warn_scene
+
+        out += warn_scene(scene.resolved())
     return out

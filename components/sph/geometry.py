@@ -138,20 +138,31 @@ def check_geometry(p) -> list[str]:
     for i, b in enumerate(p.fluid):
         if b[2] - b[0] < 2 * p.dr or b[3] - b[1] < 2 * p.dr:
             e.append(f"sph.fluid[{i}].box={list(b)}: thinner than 2 dr (dr={p.dr})")
-    if not e:
-        z_ref = build_geometry(p).z_ref
-        for i, b in enumerate(p.fluid):
-            off = level_offset(b[3], z_ref, p.dr)
-            if abs(off) > LEVEL_TOLERANCE * p.dr:
-                lo, hi = fitting_dr(b[3] - z_ref, p.dr)
-                e.append(f"sph.fluid[{i}] top z = {b[3]:g} m (in a coupled scene without "
-                         "[[sph.fluid]]: the still-water level) is "
-                         f"{off / p.dr:+.2f} dr off the particle rows (nodes at z_ref + "
-                         f"(j + 1/2) dr, z_ref = {z_ref:g} m the lowest bed point): the SPH "
-                         f"water would start {abs(off) * 1e3:.3g} mm too "
-                         f"{'low' if off < 0 else 'high'} (tolerance {LEVEL_TOLERANCE:g} dr); "
-                         f"sph.dr = {lo:.6g} or {hi:.6g} fits")
     return e
+
+
+def level_warnings(p) -> list[str]:
+    """A fluid box top (a coupled scene's still level) more than LEVEL_TOLERANCE dr off the
+    particle rows: the SPH water starts that much too low or high. A warning, not an error:
+    obstacles laid out on the lattice of the scene's dr (seed case B's blocks at dr = 0.01)
+    move off it at a spacing that fits the depth, which is worse (the 0.05 m gaps between
+    the blocks kept 3 of their 5 columns at 0.465 / 46 m and the run failed at 0.19 s)."""
+    if not p.fluid or check_geometry(p):
+        return []
+    z_ref = build_geometry(p).z_ref
+    out = []
+    for i, b in enumerate(p.fluid):
+        off = level_offset(b[3], z_ref, p.dr)
+        if abs(off) > LEVEL_TOLERANCE * p.dr:
+            lo, hi = fitting_dr(b[3] - z_ref, p.dr)
+            out.append(f"sph.fluid[{i}] top z = {b[3]:g} m (in a coupled scene without "
+                       "[[sph.fluid]]: the still-water level) is "
+                       f"{off / p.dr:+.2f} dr off the particle rows (nodes at z_ref + "
+                       f"(j + 1/2) dr, z_ref = {z_ref:g} m the lowest bed point): the SPH "
+                       f"water starts {abs(off) * 1e3:.3g} mm too "
+                       f"{'low' if off < 0 else 'high'} (tolerance {LEVEL_TOLERANCE:g} dr); "
+                       f"sph.dr = {lo:.6g} or {hi:.6g} fits")
+    return out
 
 
 def level_offset(top: float, z_ref: float, dr: float) -> float:

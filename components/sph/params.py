@@ -278,6 +278,16 @@ def check_params(p: SPHParams) -> list[str]:
     return check_geometry(p)
 
 
+def warn_scene(scene: dict) -> list[str]:
+    """Valid but doubtful SPH settings of a scene (``geometry.level_warnings``)."""
+    from .geometry import level_warnings
+
+    try:
+        return level_warnings(params_from_scene(scene, check=False))
+    except ValueError:
+        return []                          # check_scene reports it
+
+
 def check_scene(scene: dict) -> list[str]:
     """All violations of the SPH part of a scene, as messages (empty when valid)."""
     try:

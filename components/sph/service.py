@@ -27,6 +27,7 @@ from interfaces.particle_model import (
 )
 
 from .diagnostics import Probe, energy
+from .geometry import level_warnings
 from .params import params_from_scene
 from .solver import Solver
 from .store import BUFFER, FLUID, WALL
@@ -40,6 +41,7 @@ class SPHService(ParticleModelService):
         self.solver: Solver | None = None
         self.scene: dict[str, Any] | None = None
         self.setup_s = 0.0
+        self.warnings: list[str] = []
 
     def _s(self) -> Solver:
         if self.solver is None:
@@ -51,6 +53,7 @@ class SPHService(ParticleModelService):
         p = params_from_scene(scene)  # ValueError listing every violation
         t0 = time.perf_counter()
         self.solver = Solver(p)
+        self.warnings = level_warnings(p)
         self.setup_s = time.perf_counter() - t0
         self.scene = scene
         s = self.solver
@@ -129,6 +132,7 @@ class SPHService(ParticleModelService):
             "setup_s": self.setup_s, "threads": get_num_threads(),
             "walls": s.p.walls, "viscosity": s.p.viscosity,
             "open_boundary": s.boundary.diagnostics() if s.boundary is not None else None,
+            "warnings": list(self.warnings),
         }
 
     # -- restart -----------------------------------------------------------------------

@@ -74,12 +74,17 @@ def _set_bsq_extent(d: dict, x1: float, dx: float) -> None:
 
 def on_lattice(d: dict, dr: float) -> float:
     """The spacing nearest ``dr`` that puts the water level of scene dict ``d`` (its first
-    [[sph.fluid]] top, else the still level z = 0) on a particle row face: the SPH
-    component refuses a level more than 0.1 dr off (components/sph/geometry.py), and a
-    coarser copy of a scene must keep its water depth."""
+    [[sph.fluid]] top, else the still level z = 0) on a particle row face, so that a
+    coarser copy of a scene keeps its water depth (components/sph/geometry.py warns of a
+    level more than 0.1 dr off). Scenes with obstacles keep ``dr``: their faces are laid
+    out on its lattice, and a spacing that fits the depth moves them off it (seed case B
+    at 0.465 / 46 m failed at 0.19 s, its 0.05 m gaps between blocks keeping 3 of 5
+    columns; at 0.01 m it starts 5 mm low and runs)."""
     from components.sph.geometry import build_geometry, fit_dr
     from components.sph.params import params_from_scene
 
+    if d.get("obstacles"):
+        return dr
     p = params_from_scene({**d, "sph": {**d["sph"], "dr": dr}}, check=False)
     tops = [b[3] for b in p.fluid] or [0.0]
     return fit_dr(tops[0] - build_geometry(p).z_ref, dr)

@@ -197,11 +197,13 @@ def test_wavecouple_validate_lists_model_checks(tmp_path):
     assert "sph.h_over_dr=2.2: USAW segments of length dr need 1 <= h/dr <= 2" in out
 
 
-def test_a_water_level_off_the_particle_rows_is_refused_with_the_spacings_that_fit():
+def test_a_water_level_off_the_particle_rows_is_reported_with_the_spacings_that_fit():
     """Each lattice row carries dr of depth, so the filled water ends on a row face: seed
-    case B's 0.465 m at dr = 0.01 (46.5 rows) would start 5 mm low. The message names the
-    box, the offset and the spacings that fit (0.465 / 46 and / 47)."""
+    case B's 0.465 m at dr = 0.01 (46.5 rows) starts 5 mm low. A warning (not an error:
+    obstacles laid out on the scene's lattice can need that dr) naming the box, the offset
+    and the spacings that fit (0.465 / 46 and / 47)."""
     from components.sph.geometry import fitting_dr, level_offset
+    from components.sph.params import warn_scene
 
     assert level_offset(0.0, -0.465, 0.01) == pytest.approx(-0.005)
     assert level_offset(0.0, -0.465, 0.005) == pytest.approx(0.0, abs=1e-15)
@@ -211,12 +213,30 @@ def test_a_water_level_off_the_particle_rows_is_refused_with_the_spacings_that_f
     assert fitting_dr(0.465, 0.01) == pytest.approx((0.465 / 46, 0.465 / 47))
     s = tank_scene(H=0.465, n_depth=93)
     s["sph"]["dr"] = 0.01
-    msgs = check_scene(s)
+    assert check_scene(s) == []
+    msgs = warn_scene(s)
     assert len(msgs) == 1 and "sph.fluid[0] top z = 0.465" in msgs[0], msgs
     assert "-0.50 dr" in msgs[0] and "5 mm too low" in msgs[0], msgs
     assert "0.0101087 or 0.00989362" in msgs[0], msgs
     s["sph"]["dr"] = 0.465 / 46 * (1 + 0.09 / 46)        # 0.09 dr off: within tolerance
-    assert check_scene(s) == []
+    assert warn_scene(s) == []
+
+
+def test_the_level_warning_reaches_validate_and_the_run_summary():
+    from pathlib import Path
+
+    from components.sph.service import SPHService
+    from wavecouple.scene import load
+    from wavecouple.scene_rules import warnings
+
+    ROOT = Path(__file__).resolve().parents[3]
+    sc = load(ROOT / "configs" / "coastal_protection.toml", ["sph.dr=0.01"])
+    assert any("5 mm too low" in w for w in warnings(sc))
+    assert not any("too low" in w for w in warnings(load(ROOT / "configs" /
+                                                             "coastal_protection.toml")))
+    svc = SPHService()
+    svc.setup(tank_scene(H=0.465, n_depth=93, width=0.2, dr=0.01))
+    assert any("5 mm too low" in w for w in svc.diagnostics()["warnings"])
 
 
 def test_a_fitted_spacing_fills_the_box_volume():
