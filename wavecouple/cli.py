@@ -8,6 +8,7 @@ from typing import Any
 
 import typer
 from rich.console import Console
+from rich.markup import escape
 
 app = typer.Typer(add_completion=False, no_args_is_help=True,
                   help="Couple a 1-D Boussinesq wave model with 2-D SPH, each as a service.")
@@ -27,7 +28,7 @@ def gen(check: bool = typer.Option(False, "--check", help="fail if a generated s
         if directory is None:
             problems += codegen.run(codegen.BROKER_DIR, check=check)
     except InterfaceError as e:
-        console.print(f"[red]error:[/red] {e}")
+        console.print(f"[red]error:[/red] {escape(str(e))}")
         raise typer.Exit(2) from None
     for p in problems:
         console.print(f"[red]{p}[/red]")
@@ -46,7 +47,7 @@ def serve(ctx: typer.Context) -> None:
     except KeyboardInterrupt:
         code = 130
     except ValueError as e:
-        console.print(f"[red]error:[/red] {e}")
+        console.print(f"[red]error:[/red] {escape(str(e))}")
         code = 2
     raise typer.Exit(code)
 
@@ -90,7 +91,7 @@ def ls_cmd(broker: str = typer.Option(..., "--broker", help="the registry's addr
                                     connect_timeout=5.0) as reg:
             entries = reg.list_services()
     except BrokerError as e:
-        console.print(f"[red]error:[/red] {e}")
+        console.print(f"[red]error:[/red] {escape(str(e))}")
         raise typer.Exit(2) from None
     table = Table("name", "interface", "version", "hash", "endpoint", "host", "pid",
                   "uptime (s)", "state", "busy", "calls")
@@ -137,7 +138,7 @@ def _load_scene(path: Path, overrides: list[str]):
     try:
         return load(path, overrides)
     except SceneError as e:
-        console.print(f"[red]invalid scene[/red] {e}")
+        console.print(f"[red]invalid scene[/red] {escape(str(e))}")
         raise typer.Exit(2) from None
 
 
@@ -149,7 +150,7 @@ def validate(scene: Path = typer.Argument(..., help="scene file (TOML)"),
 
     sc = _load_scene(scene, set_)
     for w in warnings(sc):
-        console.print(f"[yellow]warning:[/yellow] {w}")
+        console.print(f"[yellow]warning:[/yellow] {escape(w)}")
     parts = [p for p in ("boussinesq", "sph") if getattr(sc, p) is not None]
     console.print(f"{scene}: valid ({' + '.join(parts)}, coupling {sc.coupling.mode})")
 
@@ -193,7 +194,7 @@ def run(scene: Path = typer.Argument(..., help="scene file (TOML)"),
     else:
         result = runmod.execute(_load_scene(scene, set_), out, **kw)
     colour = {"completed": "green", "interrupted": "yellow"}.get(result.status, "red")
-    console.print(f"[{colour}]{result.status}[/{colour}] {result.reason} -> {out}")
+    console.print(f"[{colour}]{result.status}[/{colour}] {escape(result.reason)} -> {out}")
     raise typer.Exit(result.exit_code)
 
 
@@ -231,7 +232,7 @@ def plan_cmd(scene: Path = typer.Argument(..., help="a coupled scene (TOML)"),
     try:
         p = make_plan(_load_scene(scene, set_), margin, duration, evanescent)
     except (ValueError, RuntimeError) as e:
-        console.print(f"[red]error:[/red] {e}")
+        console.print(f"[red]error:[/red] {escape(str(e))}")
         raise typer.Exit(2) from None
     console.print(p.text())
 
@@ -300,7 +301,7 @@ def study_speed_accuracy(
     try:
         rows = speed_accuracy.run(base, out, quick, jobs, progress, only or None)
     except ValueError as e:
-        console.print(f"[red]error:[/red] {e}")
+        console.print(f"[red]error:[/red] {escape(str(e))}")
         raise typer.Exit(2) from None
     finally:
         progress.stop()

@@ -237,6 +237,16 @@ def test_the_level_warning_reaches_validate_and_the_run_summary():
     svc = SPHService()
     svc.setup(tank_scene(H=0.465, n_depth=93, width=0.2, dr=0.01))
     assert any("5 mm too low" in w for w in svc.diagnostics()["warnings"])
+    import subprocess
+    import sys
+
+    exe = Path(sys.executable).parent / "wavecouple"
+    r = subprocess.run([str(exe), "validate", str(ROOT / "configs" / "coastal_protection.toml"),
+                        "--set", "sph.dr=0.01"], capture_output=True, text=True, timeout=300)
+    out = " ".join((r.stdout + r.stderr).split())
+    assert r.returncode == 0, out
+    # the message reaches the terminal whole (rich markup would eat "[[sph.fluid]]")
+    assert "without [[sph.fluid]]: the still-water level" in out and "5 mm too low" in out, out
 
 
 def test_a_fitted_spacing_fills_the_box_volume():
