@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import sys
 from pathlib import Path
 
@@ -43,23 +42,27 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("ref", type=Path)
     ap.add_argument("--height", type=float, required=True, help="wave height H (m)")
     ap.add_argument("--t0", type=float, default=0.0)
-    ap.add_argument("--t1", type=float, default=math.inf)
+    ap.add_argument("--t1", type=float, default=None, help="default: the end of both runs")
     ap.add_argument("--gauges", nargs="*", default=None,
                     help="gauge names (default: every gauge both runs have)")
     ap.add_argument("--json", type=Path, default=None)
     ns = ap.parse_args(argv)
     ta, ga = read_gauges(ns.run / "gauges.csv")
     tb, gb = read_gauges(ns.ref / "gauges.csv")
+    t1 = min(ta[-1], tb[-1]) if ns.t1 is None else ns.t1
+    if t1 > min(ta[-1], tb[-1]) + 1e-9 or t1 <= ns.t0:
+        raise SystemExit(f"window [{ns.t0}, {t1}] s: must lie inside both runs "
+                         f"(they end at {ta[-1]:g} s and {tb[-1]:g} s)")
     names = ns.gauges or [g for g in ga if g in gb]
     missing = [g for g in names if g not in ga or g not in gb]
     if missing:
         raise SystemExit(f"gauges {missing}: not in both {ns.run}/gauges.csv and "
                          f"{ns.ref}/gauges.csv")
-    res = {"run": str(ns.run), "ref": str(ns.ref), "window_s": [ns.t0, ns.t1],
+    res = {"run": str(ns.run), "ref": str(ns.ref), "window_s": [ns.t0, t1],
            "H": ns.height,
-           "rms_diff_percent_of_H": {g: round(100 * compare(ns.run, ns.ref, g, ns.t0, ns.t1,
+           "rms_diff_percent_of_H": {g: round(100 * compare(ns.run, ns.ref, g, ns.t0, t1,
                                                              ns.height), 3) for g in names},
-           "mean_diff_m": {g: mean_diff(ta, ga[g], tb, gb[g], ns.t0, ns.t1) for g in names},
+           "mean_diff_m": {g: mean_diff(ta, ga[g], tb, gb[g], ns.t0, t1) for g in names},
            "facts": {"run": run_facts(ns.run), "ref": run_facts(ns.ref)}}
     text = json.dumps(res, indent=1)
     print(text)

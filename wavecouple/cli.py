@@ -31,7 +31,7 @@ def gen(check: bool = typer.Option(False, "--check", help="fail if a generated s
         console.print(f"[red]error:[/red] {escape(str(e))}")
         raise typer.Exit(2) from None
     for p in problems:
-        console.print(f"[red]{p}[/red]")
+        console.print(f"[red]{escape(str(p))}[/red]")
     if problems:
         raise typer.Exit(1)
     console.print("generated stubs are up to date" if check else "generated")
@@ -267,7 +267,7 @@ class _StudyProgress:
 
     def __call__(self, o: Any) -> None:
         console.print(f"{o.variant.name:>28}: {o.status:<10} {o.wall_s:8.1f} s  "
-                      f"{o.reason[:100]}")
+                      f"{escape(o.reason[:100])}")
         if self.bar is not None:
             self.bar.advance(self.task)
 

@@ -153,10 +153,10 @@ def level_warnings(p) -> list[str]:
     out = []
     for i, b in enumerate(p.fluid):
         off = level_offset(b[3], z_ref, p.dr)
-        if abs(off) > LEVEL_TOLERANCE * p.dr:
+        if b[3] > z_ref and abs(off) > LEVEL_TOLERANCE * p.dr:
             lo, hi = fitting_dr(b[3] - z_ref, p.dr)
-            out.append(f"sph.fluid[{i}] top z = {b[3]:g} m (in a coupled scene without "
-                       "[[sph.fluid]]: the still-water level) is "
+            out.append(f"sph.fluid[{i}] top z = {b[3]:g} m (coupled scenes without "
+                       "[[sph.fluid]] fill to the still-water level) is "
                        f"{off / p.dr:+.2f} dr off the particle rows (nodes at z_ref + "
                        f"(j + 1/2) dr, z_ref = {z_ref:g} m the lowest bed point): the SPH "
                        f"water starts {abs(off) * 1e3:.3g} mm too "
@@ -174,15 +174,16 @@ def level_offset(top: float, z_ref: float, dr: float) -> float:
 
 
 def fitting_dr(depth: float, dr: float) -> tuple[float, float]:
-    """The spacings just above and just below ``dr`` that put a whole number of rows in
-    ``depth``: depth / n and depth / (n + 1), n = floor(depth / dr) >= 1."""
+    """The spacings nearest ``dr`` (>= and < it when depth >= dr) that put a whole number
+    of rows in ``depth`` > 0: depth / n and depth / (n + 1), n = max(floor(depth / dr), 1)."""
     n = max(math.floor(depth / dr), 1)
     return depth / n, depth / (n + 1)
 
 
 def fit_dr(depth: float, dr: float) -> float:
-    """The spacing nearest ``dr`` that puts a whole number of rows in ``depth``."""
-    return depth / max(round(depth / dr), 1)
+    """The spacing nearest ``dr`` that puts a whole number of rows in ``depth`` (``dr``
+    itself when there is no water: depth <= 0)."""
+    return depth / max(round(depth / dr), 1) if depth > 0 else dr
 
 
 def build_geometry(p) -> Geometry:

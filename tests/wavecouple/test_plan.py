@@ -106,3 +106,22 @@ def test_a_wave_far_from_breaking_against_a_wall_is_not_called_breaking() -> Non
     assert plan.reasons["breaking onset"] is None
     assert plan.limit == "wall at the SPH end"
     assert 0.0 < plan.interface_x < 2.5
+
+
+def test_auto_extent_keeps_the_users_dr_and_study_copies_fit_the_depth() -> None:
+    """``sph.x0 = "auto"`` moves the interface only: a dr the depth does not divide (0.5 m
+    / 0.03 m = 16.7 rows) stays as the user gave it (the level warning says so); the
+    study's coarser copies fit it (0.5 / 17 m), except with obstacles (their faces are
+    laid out on the scene's own lattice)."""
+    from wavecouple.scene import load
+    from wavecouple.study.variants import coupled
+
+    sc = load(CONFIGS / "flat_bottom.toml", ["sph.x0=auto", "sph.dr=0.03",
+                                             "scene.duration=4.0"])
+    assert sc.sph.dr == 0.03
+    base = load(CONFIGS / "flat_bottom.toml", ["sph.dr=0.03"])
+    assert coupled(base, "one-way", -1.0, 0.03, "v").scene["sph"]["dr"] == 0.03
+    assert coupled(base, "one-way", -1.0, 0.03, "v", fit_depth=True).scene["sph"]["dr"] \
+        == 0.5 / 17
+    b = load(CONFIGS / "coastal_protection.toml")
+    assert coupled(b, "one-way", 10.0, 0.01, "v", fit_depth=True).scene["sph"]["dr"] == 0.01

@@ -154,7 +154,7 @@ def planned_variant(base: Scene, vs: list[variants.Variant], quick: bool
     if abs(plan.interface_x - xi) <= (b["x1"] - b["x0"]) / max(b["nx"] - 1, 1):
         return None
     dr = base.sph.dr * (2 if quick else 1)
-    v = variants.coupled(base, "one-way", plan.interface_x, dr, "one-way-plan-dr1")
+    v = variants.coupled(base, "one-way", plan.interface_x, dr, "one-way-plan-dr1", True)
     v.scene["scene"]["duration"] = hand.scene["scene"]["duration"]
     return v
 

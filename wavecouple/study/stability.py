@@ -157,8 +157,12 @@ def sph_sweep(base: Scene, drs: list[float], c0s: list[float], windows: list[flo
     """The coupled (or SPH-only) scene over dr x c0, and over the exchange window."""
     out = []
     d0 = base.resolved()
+    seen: set[float] = set()
     for dr_asked in drs:
         dr = on_lattice(d0, dr_asked)
+        if dr in seen:                      # two asked spacings fit the depth alike
+            continue
+        seen.add(dr)
         for c0 in c0s:
             d = copy.deepcopy(d0)
             d["sph"].update(dr=dr, c0=c0)

@@ -90,16 +90,18 @@ def on_lattice(d: dict, dr: float) -> float:
     return fit_dr(tops[0] - build_geometry(p).z_ref, dr)
 
 
-def coupled(base: Scene, mode: str, x_interface: float, dr: float, name: str) -> Variant:
-    """The base scene with the interface at ``x_interface`` and SPH at about ``dr`` (the
-    nearest spacing that fits the depth: ``on_lattice``)."""
+def coupled(base: Scene, mode: str, x_interface: float, dr: float, name: str,
+            fit_depth: bool = False) -> Variant:
+    """The base scene with the interface at ``x_interface`` and SPH at ``dr`` (with
+    ``fit_depth``, a study's coarser copy: the nearest spacing that fits the depth,
+    ``on_lattice``; never for a user's own scene, e.g. ``sph.x0 = "auto"``)."""
     d = copy.deepcopy(base.resolved())
     pts = d["bathymetry"]["points"]
     dx = _dx(d, pts)
     s, b = d["sph"], d["boussinesq"]
     s["x0"] = round(x_interface, 9)
     s.pop("fluid", None)             # a coupled domain starts full of still water (schema)
-    s["dr"] = dr = on_lattice(d, dr)
+    s["dr"] = dr = on_lattice(d, dr) if fit_depth else dr
     L = airy_wavelength(d["waves"]["period"], depth_at(pts, x_interface), d["scene"]["g"]) \
         if d["waves"].get("period") else 2.0
     sponge = b.setdefault("sponge", {})
@@ -120,12 +122,12 @@ def coupled(base: Scene, mode: str, x_interface: float, dr: float, name: str) ->
     return Variant(name, "coupled", mode, b["model"], dr, s["x1"] - x_interface, d)
 
 
-def full_sph(base: Scene, dr: float, name: str) -> Variant:
+def full_sph(base: Scene, dr: float, name: str, fit_depth: bool = False) -> Variant:
     """SPH from 0.75 wavelength past the source (out of its Gaussian) to the shore."""
     w = base.waves
     pts = base.bathymetry.points
     L = airy_wavelength(w.period, depth_at(pts, w.x), base.scene.g) if w.period else 2.0
-    v = coupled(base, "one-way", float(w.x) + 0.75 * L, dr, name)
+    v = coupled(base, "one-way", float(w.x) + 0.75 * L, dr, name, fit_depth)
     v.family, v.model = "full-sph", "sph"
     return v
 
@@ -172,13 +174,13 @@ def speed_accuracy(base: Scene, quick: bool = False) -> list[Variant]:
     dr = base.sph.dr * (2 if quick else 1)
     xi = interface_x(base)
     L = airy_wavelength(base.waves.period, depth_at(base.bathymetry.points, xi), base.scene.g)
-    out = [full_sph(base, dr, "full-sph-ref"), full_sph(base, 2 * dr, "full-sph-2dr")]
+    out = [full_sph(base, dr, "full-sph-ref", True), full_sph(base, 2 * dr, "full-sph-2dr", True)]
     for k, x in enumerate((xi, xi - L)):
         for f in (1, 2):
-            out.append(coupled(base, "one-way", x, f * dr, f"one-way-L{k}-dr{f}"))
+            out.append(coupled(base, "one-way", x, f * dr, f"one-way-L{k}-dr{f}", True))
     if base.sph.right == "wall":
-        out.append(coupled(base, "two-way", xi, dr, "two-way-L0-dr1"))
-        out.append(coupled(base, "implicit", xi, dr, "implicit-L0-dr1"))
+        out.append(coupled(base, "two-way", xi, dr, "two-way-L0-dr1", True))
+        out.append(coupled(base, "implicit", xi, dr, "implicit-L0-dr1", True))
     out += [bsq_only(base, m, f"bsq-{m}") for m in BSQ_MODELS]
     if quick:                 # long enough for the wave to reach the near-shore gauges
         cg = group_velocity(base.waves.period, depth_at(base.bathymetry.points, xi),

@@ -116,14 +116,15 @@ def _tank_mass(control: str, motion: str, periods: int = 1) -> list[float]:
 def test_tank_keeps_its_water_over_periods(motion):
     """After whole periods of filling and draining the imposed net flux is zero: with the
     ledger the tank holds its initial water within one particle (the ledger's quantum: it
-    acts 0.7 particle behind) at every period end over 4 periods (dr = H/10), without
+    acts 0.7 particle behind; a particle's mass is rho dr^2 with rho up to ~1.01 rho0 in
+    this tank, hence the 1.1) at every period end over 4 periods (dr = H/10), without
     drift (mean within half a particle). Measured: horizontal 0, 0, +1.01, 0; rows
     +1.01, +0.01, +0.00, -0.99. Without the ledger the rows lost 1.98 particles in 3
     periods and the paper's buffer following w 1.01; at dr = H/20 the paper's buffer lost
     9 in 2 periods (docs/results/sph_open_boundary.md)."""
     dm = _tank_mass("ledger", motion, 4)
     print("particles gained per period end", np.round(dm, 3))
-    assert max(abs(d) for d in dm) <= 1.05, dm
+    assert max(abs(d) for d in dm) <= 1.1, dm
     assert abs(float(np.mean(dm))) <= 0.5, dm
 
 

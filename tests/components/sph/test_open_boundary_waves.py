@@ -180,8 +180,9 @@ def test_buffer_is_filled_up_to_the_imposed_eta(tank):
 
 def test_tank_eta_tracks_imposed_within_5pct(tank):
     """Target of the issue: |eta - eta_linear| <= 5 % of a next to the buffer (rms, one
-    period, dr = H/20). Measured 3.7 % (column estimator) and 4.1 % (SPH surface) with the
-    buffer on its rows and the ledger; 4.7 % / 4.1 % before them. It was 6.7 % while the boundary
+    period, dr = H/20). Measured 3.2 % (column estimator) and 2.8 % (SPH surface) with the
+    horizontal buffer and the ledger (the defaults); 3.7 % / 4.1 % carrying w on its rows;
+    4.7 % / 4.1 % before the rows and the ledger. It was 6.7 % while the boundary
     sampled its driving state at the buffer centre: the buffer moves as a piston, so it
     pushed the flux u(x0 - 3 dr) = 1.06 u(x0) into the tank."""
     r = tank

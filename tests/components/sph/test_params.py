@@ -246,7 +246,8 @@ def test_the_level_warning_reaches_validate_and_the_run_summary():
     out = " ".join((r.stdout + r.stderr).split())
     assert r.returncode == 0, out
     # the message reaches the terminal whole (rich markup would eat "[[sph.fluid]]")
-    assert "without [[sph.fluid]]: the still-water level" in out and "5 mm too low" in out, out
+    assert "without [[sph.fluid]] fill to the still-water level" in out, out
+    assert "5 mm too low" in out, out
 
 
 def test_a_fitted_spacing_fills_the_box_volume():
