@@ -16,7 +16,7 @@ import sys
 from pathlib import Path
 
 import numpy as np
-from validate_coupling import compare
+from validate_coupling import rms
 
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
@@ -30,10 +30,10 @@ def run_facts(out: Path) -> dict:
                                   "sph_particles", "mass_error_rel")}
 
 
-def mean_diff(ta, ya, tb, yb, t0: float, t1: float) -> float:
-    """Mean of run minus reference over [t0, t1] (m): a shifted level shows here."""
+def window_diff(ta, ya, tb, yb, t0: float, t1: float) -> np.ndarray:
+    """Run minus reference (interpolated to the run's times) over [t0, t1] (m)."""
     m = (ta >= t0) & (ta <= t1)
-    return round(float(np.mean(ya[m] - np.interp(ta[m], tb, yb))), 6)
+    return ya[m] - np.interp(ta[m], tb, yb)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -58,11 +58,12 @@ def main(argv: list[str] | None = None) -> int:
     if missing:
         raise SystemExit(f"gauges {missing}: not in both {ns.run}/gauges.csv and "
                          f"{ns.ref}/gauges.csv")
+    diff = {g: window_diff(ta, ga[g], tb, gb[g], ns.t0, t1) for g in names}
     res = {"run": str(ns.run), "ref": str(ns.ref), "window_s": [ns.t0, t1],
            "H": ns.height,
-           "rms_diff_percent_of_H": {g: round(100 * compare(ns.run, ns.ref, g, ns.t0, t1,
-                                                             ns.height), 3) for g in names},
-           "mean_diff_m": {g: mean_diff(ta, ga[g], tb, gb[g], ns.t0, t1) for g in names},
+           "rms_diff_percent_of_H": {g: round(100 * rms(diff[g]) / ns.height, 3)
+                                     for g in names},
+           "mean_diff_m": {g: round(float(np.mean(diff[g])), 6) for g in names},
            "facts": {"run": run_facts(ns.run), "ref": run_facts(ns.ref)}}
     text = json.dumps(res, indent=1)
     print(text)

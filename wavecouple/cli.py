@@ -15,6 +15,11 @@ app = typer.Typer(add_completion=False, no_args_is_help=True,
 console = Console(stderr=True, soft_wrap=True, highlight=False)
 
 
+def _error(e: object) -> None:
+    """Print an error message as text (rich would read "[...]" in it as markup)."""
+    console.print(f"[red]error:[/red] {escape(str(e))}")
+
+
 @app.command()
 def gen(check: bool = typer.Option(False, "--check", help="fail if a generated stub is stale"),
         directory: Path = typer.Argument(None, help="folder of .ci files (default: interfaces/)")
@@ -28,7 +33,7 @@ def gen(check: bool = typer.Option(False, "--check", help="fail if a generated s
         if directory is None:
             problems += codegen.run(codegen.BROKER_DIR, check=check)
     except InterfaceError as e:
-        console.print(f"[red]error:[/red] {escape(str(e))}")
+        _error(e)
         raise typer.Exit(2) from None
     for p in problems:
         console.print(f"[red]{escape(str(p))}[/red]")
@@ -47,7 +52,7 @@ def serve(ctx: typer.Context) -> None:
     except KeyboardInterrupt:
         code = 130
     except ValueError as e:
-        console.print(f"[red]error:[/red] {escape(str(e))}")
+        _error(e)
         code = 2
     raise typer.Exit(code)
 
@@ -91,7 +96,7 @@ def ls_cmd(broker: str = typer.Option(..., "--broker", help="the registry's addr
                                     connect_timeout=5.0) as reg:
             entries = reg.list_services()
     except BrokerError as e:
-        console.print(f"[red]error:[/red] {escape(str(e))}")
+        _error(e)
         raise typer.Exit(2) from None
     table = Table("name", "interface", "version", "hash", "endpoint", "host", "pid",
                   "uptime (s)", "state", "busy", "calls")
@@ -232,7 +237,7 @@ def plan_cmd(scene: Path = typer.Argument(..., help="a coupled scene (TOML)"),
     try:
         p = make_plan(_load_scene(scene, set_), margin, duration, evanescent)
     except (ValueError, RuntimeError) as e:
-        console.print(f"[red]error:[/red] {escape(str(e))}")
+        _error(e)
         raise typer.Exit(2) from None
     console.print(p.text())
 
@@ -301,7 +306,7 @@ def study_speed_accuracy(
     try:
         rows = speed_accuracy.run(base, out, quick, jobs, progress, only or None)
     except ValueError as e:
-        console.print(f"[red]error:[/red] {escape(str(e))}")
+        _error(e)
         raise typer.Exit(2) from None
     finally:
         progress.stop()

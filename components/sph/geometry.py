@@ -146,8 +146,9 @@ def level_warnings(p) -> list[str]:
     particle rows: the SPH water starts that much too low or high. A warning, not an error:
     obstacles laid out on the lattice of the scene's dr (seed case B's blocks at dr = 0.01)
     move off it at a spacing that fits the depth, which is worse (the 0.05 m gaps between
-    the blocks kept 3 of their 5 columns at 0.465 / 46 m and the run failed at 0.19 s)."""
-    if not p.fluid or check_geometry(p):
+    the blocks kept 3 of their 5 columns at 0.465 / 46 m and the run failed at 0.19 s).
+    ``p`` must have passed ``check_params`` (the service's setup and ``warn_scene`` do)."""
+    if not p.fluid:
         return []
     z_ref = build_geometry(p).z_ref
     out = []

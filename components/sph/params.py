@@ -283,9 +283,10 @@ def warn_scene(scene: dict) -> list[str]:
     from .geometry import level_warnings
 
     try:
-        return level_warnings(params_from_scene(scene, check=False))
+        p = params_from_scene(scene, check=False)
     except ValueError:
         return []                          # check_scene reports it
+    return [] if check_params(p) else level_warnings(p)
 
 
 def check_scene(scene: dict) -> list[str]:

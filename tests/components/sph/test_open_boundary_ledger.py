@@ -126,6 +126,8 @@ def test_tank_keeps_its_water_over_periods(motion):
     print("particles gained per period end", np.round(dm, 3))
     assert max(abs(d) for d in dm) <= 1.1, dm
     assert abs(float(np.mean(dm))) <= 0.5, dm
+    if motion == "rows":          # the earlier test's bound, at its instant (3 periods)
+        assert abs(dm[2]) <= 0.5, dm
 
 
 def test_ledger_off_a_row_face_is_bounded():
