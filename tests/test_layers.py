@@ -34,15 +34,19 @@ def _sources(folder: str) -> list[Path]:
     return sorted((ROOT / folder).rglob("*.py"))
 
 
+def _path_edits(tree: ast.AST) -> set[str]:
+    """Calls that reach a module outside the import path (a test, a script) by editing it."""
+    calls = {ast.unparse(n.func) for n in ast.walk(tree) if isinstance(n, ast.Call)}
+    return {"sys.path.insert", "sys.path.append",
+            "importlib.util.spec_from_file_location"} & calls
+
+
 @pytest.mark.parametrize("path", _sources("components"), ids=lambda p: str(p.relative_to(ROOT)))
 def test_a_component_imports_neither_validation_nor_matplotlib_nor_tests(path: Path) -> None:
     tree = ast.parse(path.read_text())
     bad = {m for m in _modules(tree) if _under(m, FORBIDDEN_IN_COMPONENTS)}
     assert not bad, (path, bad)
-    # nor reaches a test or a script by editing the import path
-    calls = {ast.unparse(n.func) for n in ast.walk(tree) if isinstance(n, ast.Call)}
-    assert not {"sys.path.insert", "sys.path.append",
-                "importlib.util.spec_from_file_location"} & calls, path
+    assert not _path_edits(tree), path
 
 
 def test_the_validation_package_holds_the_cases_and_imports_the_components() -> None:
@@ -50,6 +54,15 @@ def test_the_validation_package_holds_the_cases_and_imports_the_components() -> 
     assert sources
     used = set().union(*(_modules(ast.parse(p.read_text())) for p in sources))
     assert any(_under(m, ("components",)) for m in used)
+
+
+@pytest.mark.parametrize("path", _sources("validation"), ids=lambda p: str(p.relative_to(ROOT)))
+def test_validation_imports_no_test(path: Path) -> None:
+    """The tests import validation/'s oracles and cases, never the reverse."""
+    tree = ast.parse(path.read_text())
+    bad = {m for m in _modules(tree) if _under(m, ("tests",))}
+    assert not bad, (path, bad)
+    assert not _path_edits(tree), path
 
 
 @pytest.mark.parametrize("path", _sources("validation"), ids=lambda p: str(p.relative_to(ROOT)))

@@ -146,22 +146,15 @@ def convergence(out: Path) -> None:
 
 
 def dam_break(out: Path) -> None:
-    import importlib.util
-
     from components.boussinesq.config import read_settings
     from components.boussinesq.simulation import build
+    from validation.boussinesq.oracles import stoker
 
     L, h0 = 20.0, 0.5
     scene = {"scene": {"g": G}, "bathymetry": {"points": [[0.0, -h0], [L, -h0]]},
              "waves": {"kind": "dam_break", "height": 0.5, "x": L / 2},
              "boussinesq": {"model": "nlsw", "x0": 0.0, "x1": L, "nx": 401, "dt": 0.025,
                             "left": "wall", "right": "wall"}}
-    # the tests' own oracle (a repository file, not part of the package)
-    spec = importlib.util.spec_from_file_location(
-        "bsq_oracles", ROOT / "tests" / "components" / "boussinesq" / "oracles.py")
-    oracles = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(oracles)
-    stoker = oracles.stoker
     sim = build(read_settings(scene))
     fig, ax = plt.subplots(figsize=(8, 4))
     x = sim.settings.grid.x

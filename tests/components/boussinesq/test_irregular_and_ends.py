@@ -10,8 +10,7 @@ import pytest
 from components.boussinesq.config import read_settings
 from components.boussinesq.simulation import build
 from validation.boussinesq import cases
-
-from .oracles import G
+from validation.boussinesq.oracles import G
 
 
 def _jonswap_scene(model: str, seed: int) -> dict:

@@ -7,8 +7,7 @@ import pytest
 
 from components.boussinesq.config import read_settings
 from components.boussinesq.simulation import build
-
-from .oracles import G, airy_k, stoker
+from validation.boussinesq.oracles import G, airy_k, stoker
 
 
 def test_nlsw_dam_break_matches_stoker():

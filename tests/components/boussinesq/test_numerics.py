@@ -11,8 +11,7 @@ from components.boussinesq import stencils
 from components.boussinesq.grid import Coupled, Sponge, Wall, make_grid
 from components.boussinesq.nwogu import NwoguParams, u_to_U_matrix
 from validation.boussinesq import cases
-
-from .oracles import ALPHA, G, c_nwogu, omega_semidiscrete
+from validation.boussinesq.oracles import ALPHA, G, c_nwogu, omega_semidiscrete
 
 
 def test_banded_solve_matches_scipy():

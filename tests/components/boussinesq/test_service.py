@@ -17,8 +17,7 @@ from components.boussinesq.diagnostics import Monitor
 from components.boussinesq.profile import reconstruct
 from components.boussinesq.simulation import build
 from interfaces.wave_model import BoundaryState, WaveModelClient
-
-from . import oracles
+from validation.boussinesq import oracles
 
 SCENES = Path(__file__).parent / "scenes"
 TARGET = "components.boussinesq:BoussinesqService"

@@ -11,8 +11,7 @@ import pytest
 from components.boussinesq.config import read_settings
 from components.boussinesq.simulation import build
 from validation.boussinesq import cases
-
-from .oracles import c_nwogu
+from validation.boussinesq.oracles import c_nwogu
 
 pytestmark = pytest.mark.slow
 

@@ -10,8 +10,7 @@ from components.boussinesq.config import read_settings
 from components.boussinesq.dispersion import wavenumber
 from components.boussinesq.simulation import build
 from validation.boussinesq import cases
-
-from .oracles import EULER_SOLITARY, WEI_KIRBY_SOLITARY, G, c_airy, c_nwogu
+from validation.boussinesq.oracles import EULER_SOLITARY, WEI_KIRBY_SOLITARY, G, c_airy, c_nwogu
 
 
 @pytest.mark.parametrize("kh", [0.5, 1.0, 2.0, 3.0])

@@ -113,8 +113,7 @@ def _quad_corner(deg: int, d: float, h: float, integrate) -> float:
 def fig_loglaw() -> None:
     import numba
 
-    sys.path.insert(0, str(Path(__file__).resolve().parents[3]))
-    from tests.components.sph.test_kepsilon_channel import Column
+    from validation.sph.kepsilon_column import Column
 
     numba.set_num_threads(1)
     c = Column(depth=0.1, rows=40, ustar=0.02, nu=1e-6)

@@ -1,10 +1,14 @@
-"""Independent oracles for the wave component's tests: closed-form theory (Nwogu 1993) and
-reference solitary-wave celerities, written here without the solver's code."""
+"""Independent oracles for the wave component's tests and reports: closed-form theory (Nwogu
+1993), Stoker's dam break and reference solitary-wave celerities, written here without the
+solver's code. Airy theory is the shared leaf components/linear_waves.py (tested on its own
+against a bracketing root finder in tests/components/test_linear_waves.py)."""
 
 from __future__ import annotations
 
 import numpy as np
 from scipy.optimize import brentq
+
+from components import linear_waves
 
 G = 9.81
 BETA = -0.531
@@ -23,13 +27,8 @@ def c_nwogu(k, h, g=G):
     return np.sqrt(g * h * (1 - (ALPHA + 1 / 3) * kh2) / (1 - ALPHA * kh2))
 
 
-def c_airy(k, h, g=G):
-    return np.sqrt(g / k * np.tanh(k * h))
-
-
-def airy_k(omega, h, g=G):
-    """Airy wavenumber for omega at depth h."""
-    return brentq(lambda k: g * k * np.tanh(k * h) - omega**2, 1e-9, 10 * omega**2 / g + 10 / h)
+c_airy = linear_waves.celerity        # c(k, h, g)
+airy_k = linear_waves.wavenumber      # k(omega, h, g)
 
 
 def nwogu_kinematics(omega, h, z, g=G):
