@@ -1,0 +1,224 @@
+"""Dam-break impact on a wall (Buchner 2002, configs/dam_break_impact.toml): the wall
+pressure at sensor P1 against the measured record (data/dam_break_impact/), and the
+convergence study of docs/results/sph.md.
+
+    .venv/bin/python -m validation.sph.impact run --n 20 40 80 --out out/impact
+    .venv/bin/python -m validation.sph.impact report out/impact/h20 out/impact/h40 \
+        out/impact/h80 [--figure docs/figures/dam_break_impact_pressure.png]
+
+``run`` starts ``wavecouple run configs/dam_break_impact.toml --set sph.dr=H/n`` for each
+n (particles over the column height H = 0.6 m; ``--set KEY=VALUE`` adds overrides, for the
+one-factor experiments); NUMBA_NUM_THREADS is passed through. ``report`` reads the run
+folders, prints a markdown table and one JSON line (measures, observed order, Richardson
+estimate, data values) and draws the figure.
+
+Measures (the same on the data and on SPH, in P = p/(rho g H) and T = t sqrt(g/H)):
+SPH's probe is the Shepard (kernel) average of fluid and dummy-wall pressures within 2h of
+the point on the wall face, sampled every output.every = 1 ms; it is then smoothed by a
+centred moving average over SMOOTH_S = 10 ms (ΔT = 0.040), which removes the single-sample
+acoustic spikes of weakly compressible SPH and leaves the measured rise (ΔT ≈ 0.2 from
+P = 0.1 to the peak) intact. ``peak``: max P over T < T_FIRST (the first impact);
+``impulse``: ∫ P dT over IMPULSE_T; ``arrival``: first T where P >= ARRIVAL_P.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from components.data import data_file
+
+ROOT = Path(__file__).resolve().parents[2]
+SCENE = ROOT / "configs" / "dam_break_impact.toml"
+H = 0.6                       # column height (m), the scene's
+G = 9.81
+RHO = 1000.0
+SMOOTH_S = 0.010              # moving-average window of SPH's probe series (s)
+T_FIRST = 4.0                 # the first impact: T < 4 (the jet's re-entry is at T ≈ 5.8)
+IMPULSE_T = (2.0, 4.0)        # impulse window in T
+ARRIVAL_P = 0.1               # arrival: P first reaches this
+
+
+def measured(sensor: str = "P1") -> tuple[np.ndarray, np.ndarray]:
+    """(T, P) of Buchner's record at a sensor, data/dam_break_impact/buchner_2002_<s>.csv."""
+    d = np.loadtxt(data_file("dam_break_impact", f"buchner_2002_{sensor}.csv"),
+                   delimiter=",", skiprows=1)
+    return d[:, 0], d[:, 1]
+
+
+def smooth(t: np.ndarray, p: np.ndarray, window_s: float = SMOOTH_S) -> np.ndarray:
+    """Centred moving average over ``window_s`` of an evenly sampled series (ends: the
+    shorter window that fits)."""
+    if t.size < 2 or window_s <= 0:
+        return p.copy()
+    dt = float(np.median(np.diff(t)))
+    k = max(1, int(round(window_s / dt)) // 2)
+    c = np.concatenate(([0.0], np.cumsum(p)))
+    i = np.arange(p.size)
+    lo = np.maximum(i - k, 0)
+    hi = np.minimum(i + k + 1, p.size)
+    return (c[hi] - c[lo]) / (hi - lo)
+
+
+def measures(T: np.ndarray, P: np.ndarray) -> dict:
+    """peak, its time, impulse and arrival time of a (T, P) series (see the module doc)."""
+    first = T < T_FIRST
+    k = int(np.argmax(np.where(first, P, -np.inf)))
+    a, b = IMPULSE_T
+    m = (T >= a) & (T <= b)
+    over = np.nonzero(first & (P >= ARRIVAL_P))[0]
+    arrival = math.nan
+    if over.size:                       # linear between the samples around the crossing
+        j = int(over[0])
+        arrival = float(T[j])
+        if j > 0 and P[j] > P[j - 1]:
+            arrival = float(T[j - 1] + (ARRIVAL_P - P[j - 1]) / (P[j] - P[j - 1])
+                            * (T[j] - T[j - 1]))
+    return {"peak": float(P[k]), "T_peak": float(T[k]),
+            "impulse": float(np.trapezoid(P[m], T[m])), "arrival": arrival}
+
+
+def sph_series(run: Path, sensor: str = "P1", smoothed: bool = True
+               ) -> tuple[np.ndarray, np.ndarray]:
+    """(T, P) of a run's probe ``sensor``, smoothed unless ``smoothed=False``."""
+    from wavecouple.outputs import read_table
+
+    names, _, data = read_table(Path(run) / "probes.csv")
+    t = data[:, 0]
+    p = data[:, names.index(sensor)]
+    if smoothed:
+        p = smooth(t, p)
+    return t * math.sqrt(G / H), p / (RHO * G * H)
+
+
+def run_info(run: Path) -> dict:
+    """dr, particles over H, fluid particles, SPH compute seconds and status of a run."""
+    import tomllib
+
+    run = Path(run)
+    sc = tomllib.loads((run / "scene.resolved.toml").read_text())
+    summ = json.loads((run / "summary.json").read_text())
+    dr = float(sc["sph"]["dr"])
+    return {"run": str(run), "dr": dr, "n": round(H / dr), "status": summ["status"],
+            "particles": summ.get("sph_particles", {}).get("max"),
+            "sph_compute_s": summ.get("coupling", {}).get("sph_compute_s"),
+            "wall_time_s": summ.get("wall_time_s"),
+            "steps": summ.get("sph_steps")}
+
+
+def richardson(f: list[float], r: float) -> dict:
+    """Observed order p = ln((f1-f2)/(f2-f3))/ln r of three values, coarse to fine, and the
+    Richardson estimate f3 + (f3-f2)/(r^p - 1); nan where the differences change sign
+    (no monotone convergence)."""
+    f1, f2, f3 = f
+    d12, d23 = f1 - f2, f2 - f3
+    if d23 == 0 or d12 / d23 <= 0:
+        return {"p": math.nan, "f_inf": math.nan, "monotone": False}
+    p = math.log(d12 / d23) / math.log(r)
+    return {"p": p, "f_inf": f3 + (f3 - f2) / (r ** p - 1.0) if p != 0 else math.nan,
+            "monotone": True}
+
+
+def report(runs: list[Path], figure: Path | None = None) -> dict:
+    runs = [Path(r) for r in runs]
+    infos = [run_info(r) for r in runs]
+    rows = []
+    for info, r in zip(infos, runs, strict=True):
+        T, P = sph_series(r)
+        rows.append({**info, **measures(T, P)})
+    data = measures(*measured("P1"))
+    out: dict = {"data": data, "rows": rows}
+    ns = [row["n"] for row in rows]
+    if len(rows) >= 3 and all(b == 2 * a for a, b in zip(ns, ns[1:])):
+        last = rows[-3:]
+        out["convergence"] = {q: richardson([row[q] for row in last], 2.0)
+                              for q in ("peak", "impulse", "arrival")}
+    print("| H/dr | dr (mm) | fluid particles | peak P | T of peak | impulse | arrival T "
+          "| SPH CPU s | status |")
+    print("|---|---|---|---|---|---|---|---|---|")
+    for row in rows:
+        print(f"| {row['n']} | {1e3 * row['dr']:.1f} | {row['particles']} | "
+              f"{row['peak']:.3f} | {row['T_peak']:.2f} | {row['impulse']:.3f} | "
+              f"{row['arrival']:.3f} | {row['sph_compute_s']:.0f} | {row['status']} |")
+    print(f"| data | | | {data['peak']:.3f} | {data['T_peak']:.2f} | {data['impulse']:.3f} "
+          f"| {data['arrival']:.3f} | | |")
+    print(json.dumps(out))
+    if figure is not None:
+        plot(runs, infos, figure)
+    return out
+
+
+def plot(runs: list[Path], infos: list[dict], figure: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(2, 1, figsize=(8, 7), sharex=True)
+    for ax, sensor, y in zip(axes, ("P1", "P2"), (0.160, 0.584), strict=True):
+        Td, Pd = measured(sensor)
+        for info, r in zip(infos, runs, strict=True):
+            T, P = sph_series(r, sensor)
+            ax.plot(T, P, lw=1.2, label=f"SPH H/dr = {info['n']}")
+        if infos:
+            T, P = sph_series(runs[-1], sensor, smoothed=False)
+            ax.plot(T, P, lw=0.4, color="0.6", zorder=0,
+                    label=f"H/dr = {infos[-1]['n']}, unsmoothed probe")
+        ax.plot(Td, Pd, "ko", ms=3, label="Buchner (2002), measured")
+        ax.set_ylabel(r"$p/(\rho g H)$")
+        ax.set_title(f"sensor {sensor}, {y:.3f} m above the bed (H = 0.6 m)", fontsize=10)
+        ax.set_ylim(-0.3, 1.5 if sensor == "P1" else 0.6)
+        ax.grid(alpha=0.3)
+    axes[0].axvspan(*IMPULSE_T, color="C0", alpha=0.05)
+    axes[0].legend(fontsize=8, loc="upper left")
+    axes[1].set_xlabel(r"$t\,\sqrt{g/H}$")
+    axes[1].set_xlim(1.5, max(4.2, max(float(sph_series(r)[0][-1]) for r in runs)))
+    fig.suptitle("Dam-break impact on a wall: SPH (10 ms moving average) vs measured",
+                 fontsize=11)
+    fig.tight_layout()
+    figure.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(figure, dpi=120)
+    plt.close(fig)
+
+
+def run(ns: list[int], out: Path, sets: list[str], tag: str = "") -> list[Path]:
+    """Run the scene at H/n for each n into out/h<n><tag> through the CLI."""
+    dirs = []
+    for n in ns:
+        d = Path(out) / f"h{n}{tag}"
+        cmd = [sys.executable, "-m", "wavecouple", "run", str(SCENE), "--out", str(d),
+               "--overwrite", "--set", f"sph.dr={H / n!r}"]
+        for s in sets:
+            cmd += ["--set", s]
+        subprocess.run(cmd, check=True, env=os.environ.copy())
+        dirs.append(d)
+    return dirs
+
+
+def main(argv: list[str] | None = None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    sub = ap.add_subparsers(dest="cmd", required=True)
+    r = sub.add_parser("run")
+    r.add_argument("--n", type=int, nargs="+", default=[20, 40, 80])
+    r.add_argument("--out", type=Path, default=Path("out/impact"))
+    r.add_argument("--set", dest="sets", action="append", default=[])
+    r.add_argument("--tag", default="")
+    p = sub.add_parser("report")
+    p.add_argument("runs", type=Path, nargs="+")
+    p.add_argument("--figure", type=Path, default=None)
+    a = ap.parse_args(argv)
+    if a.cmd == "run":
+        run(a.n, a.out, a.sets, a.tag)
+    else:
+        report(a.runs, a.figure)
+
+
+if __name__ == "__main__":
+    main()
