@@ -9,6 +9,7 @@ interface structs. The open boundary (``impose_boundary``, ``interface_state``) 
 
 from __future__ import annotations
 
+import functools
 import math
 import time
 from typing import Any
@@ -17,6 +18,7 @@ import numpy as np
 from numba import get_num_threads
 
 from components.options import OptionsError
+from components.restore_check import Check, all_finite
 from interfaces.particle_model import (
     BoundaryData,
     DomainInfo,
@@ -27,7 +29,7 @@ from interfaces.particle_model import (
     Walls,
 )
 
-from .budget import setup_problems
+from .budget import restore_problems, setup_problems
 from .diagnostics import Probe, energy
 from .geometry import level_warnings
 from .jit_time import meter_of, timed, warm_up
@@ -194,10 +196,15 @@ class SPHService(ParticleModelService):
         arrays of one length n with this store's fields and dtypes, finite positions and
         velocities, the open boundary's arrays) before anything is changed: a refused
         checkpoint leaves the model as it was."""
-        import math
+        s = self._s()
+        self._check_format(state)
+        self._check_state(state).raise_if_any()
+        s.restore(state)
+        if s.boundary is not None:
+            s.boundary.restore(state.get("open_boundary"))
 
-        from components.restore_check import Check, all_finite
-
+    def _check_format(self, state: dict[str, Any]) -> None:
+        """The checkpoint's format and whether it has an open boundary, as this scene."""
         s = self._s()
         if state.get("format") != CHECKPOINT_FORMAT:
             raise ValueError(f"restore: checkpoint format {state.get('format')!r}, expected "
@@ -207,78 +214,91 @@ class SPHService(ParticleModelService):
             raise ValueError("restore: the checkpoint was made "
                              f"{'without' if ob is None else 'with'} an open boundary, this "
                              f"scene has {'one' if s.boundary is not None else 'none'}")
+
+    def _check_state(self, state: dict[str, Any]) -> Check:
+        """The problems of ``state`` against the checkpoint this model would write now."""
+        s = self._s()
         check = Check()
         ref = self.checkpoint()
         st = state.get("store")
-        n = st.get("n") if isinstance(st, dict) else None
-        if type(n) is not int or n < 0:
-            check.add(f"store.n = {n!r}: expected a particle count")
-            n = None
-        else:                        # the store it would load into: the setup's limits
-            from components.sph.budget import restore_problems
-
-            for m in restore_problems(n, f"restore: store.n = {n}"):
-                check.add(m)
-
-        def special(path, r, g):
-            if path == "open_boundary.drive" and r is not None:
-                drive(r, g)
-                return True
-            if path == "dt" and not (isinstance(g, int | float) and not isinstance(g, bool)
-                                     and math.isfinite(g) and g > 0):
-                check.add(f"dt = {g!r}: expected a finite number > 0")
-                return True
-            return False
-
-        def array(path, r, g):
-            if path.startswith("store."):             # particle rows: n of them
-                if g.ndim != 1 or (n is not None and g.size != n):
-                    return f"{path}: shape {g.shape}, expected ({n},) (store.n)"
-            elif g.shape != r.shape:
-                return f"{path}: shape {g.shape}, this model has {r.shape}"
-            if path.rsplit(".", 1)[-1] in ("x", "z", "u", "w", "rho", "m") and \
-                    not all_finite(g):
-                return f"{path}: not finite"
-            if path == "store.kind" and g.size and not np.all(
-                    (g == FLUID) | (g == WALL) | (g == BUFFER)):
-                return f"{path}: unknown particle kinds"
-            return None
-
-        def drive(r, g):
-            if not isinstance(g, dict) or set(g) != set(r):
-                check.add(f"open_boundary.drive: expected keys {sorted(r)}")
-                return
-            arrs = [g[k] for k in ("t", "eta", "u", "w")]
-            nz = r["u"].shape[1] if r["u"].ndim == 2 else None
-            if not all(isinstance(a, np.ndarray) and a.dtype.kind == "f" for a in arrs):
-                check.add("open_boundary.drive: t, eta, u, w must be float arrays")
-                return
-            k = arrs[0].size
-            if arrs[0].ndim != 1 or arrs[1].shape != (k,):
-                check.add(f"open_boundary.drive: t {arrs[0].shape} and eta "
-                          f"{arrs[1].shape} must be 1-D of one length")
-            for name, a in (("u", arrs[2]), ("w", arrs[3])):
-                if a.shape != (k, nz):
-                    check.add(f"the checkpoint's driving profile {name} has shape "
-                              f"{a.shape}, this scene's buffer needs ({k}, {nz})")
-            if not all_finite(*arrs):
-                check.add("open_boundary.drive: not finite")
-            check.like(r["windows"], g["windows"], "open_boundary.drive.windows")
-
-        check.special, check.array_rule = special, array
+        n = _particle_count(st, check)
+        check.special = functools.partial(_special_node, check)
+        check.array_rule = functools.partial(_particle_array_problem, n=n)
         check.finite = lambda path: path in ("t", "mass0")   # the clock and the mass
         check.like(ref, state, "")
         if not check.problems and n is not None and st["ids"].size and \
                 st["next_id"] <= int(st["ids"].max()):
             check.add(f"store.next_id = {st['next_id']}: not above the largest id")
         if not check.problems and s.boundary is not None:
-            s.boundary.check_state(ob)
-        check.raise_if_any()
-        s.restore(state)
-        if s.boundary is not None:
-            s.boundary.restore(ob)
+            s.boundary.check_state(state.get("open_boundary"))
+        return check
 
     def _n_active(self) -> int:
         st = self._s().store
         n = st.n_owned
         return int(np.count_nonzero(st.kind[:n] != WALL))
+
+
+def _particle_count(st: Any, check: Check) -> int | None:
+    """The checkpoint's store.n if it is a particle count within the setup's limits (the
+    store it would load into), else None with the problem added to ``check``."""
+    n = st.get("n") if isinstance(st, dict) else None
+    if type(n) is not int or n < 0:
+        check.add(f"store.n = {n!r}: expected a particle count")
+        return None
+    for m in restore_problems(n, f"restore: store.n = {n}"):
+        check.add(m)
+    return n
+
+
+def _special_node(check: Check, path: str, r: Any, g: Any) -> bool:
+    """The nodes the general rules do not fit: the open boundary's driving data and dt."""
+    if path == "open_boundary.drive" and r is not None:
+        _check_drive(check, r, g)
+        return True
+    if path == "dt" and not (isinstance(g, int | float) and not isinstance(g, bool)
+                             and math.isfinite(g) and g > 0):
+        check.add(f"dt = {g!r}: expected a finite number > 0")
+        return True
+    return False
+
+
+def _particle_array_problem(path: str, r: np.ndarray, g: np.ndarray, n: int | None) -> str | None:
+    """Particle rows: n of them, finite positions, velocities, densities and masses, known
+    kinds; any other array: the reference's shape."""
+    if path.startswith("store."):             # particle rows: n of them
+        if g.ndim != 1 or (n is not None and g.size != n):
+            return f"{path}: shape {g.shape}, expected ({n},) (store.n)"
+    elif g.shape != r.shape:
+        return f"{path}: shape {g.shape}, this model has {r.shape}"
+    if path.rsplit(".", 1)[-1] in ("x", "z", "u", "w", "rho", "m") and \
+            not all_finite(g):
+        return f"{path}: not finite"
+    if path == "store.kind" and g.size and not np.all(
+            (g == FLUID) | (g == WALL) | (g == BUFFER)):
+        return f"{path}: unknown particle kinds"
+    return None
+
+
+def _check_drive(check: Check, r: dict, g: Any) -> None:
+    """The open boundary's driving data: its keys, float arrays t, eta of one length and
+    profiles u, w of that length by this scene's buffer columns, all finite."""
+    if not isinstance(g, dict) or set(g) != set(r):
+        check.add(f"open_boundary.drive: expected keys {sorted(r)}")
+        return
+    arrs = [g[k] for k in ("t", "eta", "u", "w")]
+    nz = r["u"].shape[1] if r["u"].ndim == 2 else None
+    if not all(isinstance(a, np.ndarray) and a.dtype.kind == "f" for a in arrs):
+        check.add("open_boundary.drive: t, eta, u, w must be float arrays")
+        return
+    k = arrs[0].size
+    if arrs[0].ndim != 1 or arrs[1].shape != (k,):
+        check.add(f"open_boundary.drive: t {arrs[0].shape} and eta "
+                  f"{arrs[1].shape} must be 1-D of one length")
+    for name, a in (("u", arrs[2]), ("w", arrs[3])):
+        if a.shape != (k, nz):
+            check.add(f"the checkpoint's driving profile {name} has shape "
+                      f"{a.shape}, this scene's buffer needs ({k}, {nz})")
+    if not all_finite(*arrs):
+        check.add("open_boundary.drive: not finite")
+    check.like(r["windows"], g["windows"], "open_boundary.drive.windows")
