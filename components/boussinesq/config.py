@@ -102,69 +102,98 @@ def read_settings(scene: dict, options: type[BoussinesqOptions] = BoussinesqOpti
     """
     problems: list[str] = []
     warnings: list[str] = []
-    try:
-        b, inputs = validated_all((options, scene.get("boussinesq"), "boussinesq"),
-                                  (WaveInputs, scene, ""))
-    except OptionsError as e:
-        raise SceneError(e.problems) from None
-    g, duration = inputs.scene.g, inputs.scene.duration
+    b, inputs = _validated(scene, options)
+    g = inputs.scene.g
     w = inputs.waves.model_dump()
     pts = np.asarray(inputs.bathymetry.points, dtype=float)
-    x0 = float(pts[0, 0] if b.x0 is None else b.x0)
-    x1 = float(pts[-1, 0] if b.x1 is None else b.x1)
-    nx, dt = b.nx, b.dt
-    if not x1 > x0:
-        problems.append(f"boussinesq.x1 = {x1} must exceed boussinesq.x0 = {x0}")
-        raise SceneError(problems)
-
-    xs = np.linspace(x0, x1, nx)
-    h = bed_depth(pts, xs)
-    if h.min() <= 0:
-        bad = xs[h <= 0]
-        problems.append(f"negative or zero still-water depth: h = {h.min():.4g} m at x = "
-                        f"{xs[np.argmin(h)]:.4g} m (dry from x = {bad.min():.4g} to "
-                        f"{bad.max():.4g} m); the wave model needs h > 0 over boussinesq.x0..x1 "
-                        "(no wetting and drying): move the domain end offshore")
-        raise SceneError(problems)
-
-    L_design = design_wavelength(w, float(h.mean()), g)
-    default_width = SPONGE_DEFAULT_WAVELENGTHS * L_design if L_design else 0.1 * (x1 - x0)
-    left = _end(b.left, b.sponge.left, "left", default_width, problems)
-    right = _end(b.right, b.sponge.right, "right", default_width, problems)
-    grid = make_grid(x0, x1, nx, pts, left, right, g)
-
+    x0, x1, h_mean = _domain(b, pts)
+    L_design = design_wavelength(w, h_mean, g)
+    left, right, grid = _ends_and_grid(b, pts, x0, x1, L_design, g, problems)
     design_period = w["period"] if w["kind"] in ("regular", "jonswap") else None
     _check_waves(w, grid, b.model, problems, warnings)
-
-    strength = b.sponge_strength
-    if strength is None:
-        omega_ref = (2 * np.pi / design_period if design_period
-                     else np.sqrt(g / float(h.mean())))
-        strength = min(2.0 * omega_ref, 0.5 * DAMPING_DT_MAX / dt)
-    if strength * dt > DAMPING_DT_MAX:
-        problems.append(f"boussinesq.sponge_strength * dt = {strength * dt:.3g} > "
-                        f"{DAMPING_DT_MAX}: the sponge would be unstable; lower it")
-    for side, end in (("left", left), ("right", right)):
-        if isinstance(end, Sponge):
-            if end.width >= 0.5 * (x1 - x0):
-                problems.append(f"boussinesq.sponge.{side} = {end.width} m covers half the domain")
-            if L_design and end.width < L_design:
-                warnings.append(f"{side} sponge ({end.width:.3g} m) is shorter than one "
-                                f"wavelength ({L_design:.3g} m): expect reflection")
-    if L_design and "coupled" in (left.kind, right.kind) and L_design / grid.dx < 20:
-        warnings.append(f"a coupled end radiates the design wave with < 2 % reflection only "
-                        f"above ~20 points per wavelength (here {L_design / grid.dx:.0f}; 5 % "
-                        "at 15) until a state is imposed on it")
+    strength = _sponge_strength(b.sponge_strength, b.dt, design_period, h_mean, g, problems)
+    _check_ends(left, right, x1 - x0, grid.dx, L_design, problems, warnings)
     if problems:
         raise SceneError(problems)
     settings = Settings(options=b, grid=grid, bathymetry=pts, waves=w,
                         sponge_strength=float(strength),
-                        gauges=[(gd.name, gd.x) for gd in inputs.gauges], duration=duration,
-                        design_period=design_period, warnings=warnings)
+                        gauges=[(gd.name, gd.x) for gd in inputs.gauges],
+                        duration=inputs.scene.duration, design_period=design_period,
+                        warnings=warnings)
     problems = model_problems(settings)
     if problems:
         raise SceneError(problems)
     return settings
+
+
+def _validated(scene: dict, options: type[BoussinesqOptions]
+               ) -> tuple[BoussinesqOptions, WaveInputs]:
+    """Step 1: the [boussinesq] table and the shared wave inputs, through their models."""
+    try:
+        return validated_all((options, scene.get("boussinesq"), "boussinesq"),
+                             (WaveInputs, scene, ""))
+    except OptionsError as e:
+        raise SceneError(e.problems) from None
+
+
+def _domain(b: BoussinesqOptions, pts: np.ndarray) -> tuple[float, float, float]:
+    """Step 2: x0 < x1 (the bathymetry's ends where unset) and h > 0 on the grid's nodes;
+    returns x0, x1 and the mean depth."""
+    x0 = float(pts[0, 0] if b.x0 is None else b.x0)
+    x1 = float(pts[-1, 0] if b.x1 is None else b.x1)
+    if not x1 > x0:
+        raise SceneError([f"boussinesq.x1 = {x1} must exceed boussinesq.x0 = {x0}"])
+    xs = np.linspace(x0, x1, b.nx)
+    h = bed_depth(pts, xs)
+    if h.min() <= 0:
+        bad = xs[h <= 0]
+        raise SceneError([
+            f"negative or zero still-water depth: h = {h.min():.4g} m at x = "
+            f"{xs[np.argmin(h)]:.4g} m (dry from x = {bad.min():.4g} to "
+            f"{bad.max():.4g} m); the wave model needs h > 0 over boussinesq.x0..x1 "
+            "(no wetting and drying): move the domain end offshore"])
+    return x0, x1, float(h.mean())
+
+
+def _ends_and_grid(b: BoussinesqOptions, pts: np.ndarray, x0: float, x1: float,
+                   L_design: float | None, g: float, problems: list[str]
+                   ) -> tuple[End, End, Grid]:
+    """Step 3: the two ends (sponge widths of SPONGE_DEFAULT_WAVELENGTHS design wavelengths
+    where unset, a tenth of the domain without a design wave) and the grid."""
+    default_width = SPONGE_DEFAULT_WAVELENGTHS * L_design if L_design else 0.1 * (x1 - x0)
+    left = _end(b.left, b.sponge.left, "left", default_width, problems)
+    right = _end(b.right, b.sponge.right, "right", default_width, problems)
+    return left, right, make_grid(x0, x1, b.nx, pts, left, right, g)
+
+
+def _sponge_strength(strength: float | None, dt: float, design_period: float | None,
+                     h_mean: float, g: float, problems: list[str]) -> float:
+    """Step 5a: the sponge strength (twice the design frequency where unset, sqrt(g / h)
+    without a design period, at most half the stable damping), stable at this dt."""
+    if strength is None:
+        omega_ref = (2 * np.pi / design_period if design_period else np.sqrt(g / h_mean))
+        strength = min(2.0 * omega_ref, 0.5 * DAMPING_DT_MAX / dt)
+    if strength * dt > DAMPING_DT_MAX:
+        problems.append(f"boussinesq.sponge_strength * dt = {strength * dt:.3g} > "
+                        f"{DAMPING_DT_MAX}: the sponge would be unstable; lower it")
+    return strength
+
+
+def _check_ends(left: End, right: End, length: float, dx: float, L_design: float | None,
+                problems: list[str], warnings: list[str]) -> None:
+    """Step 5b: a sponge covers less than half the domain (and warns below one design
+    wavelength); a coupled end warns below 20 points per design wavelength."""
+    for side, end in (("left", left), ("right", right)):
+        if isinstance(end, Sponge):
+            if end.width >= 0.5 * length:
+                problems.append(f"boussinesq.sponge.{side} = {end.width} m covers half the domain")
+            if L_design and end.width < L_design:
+                warnings.append(f"{side} sponge ({end.width:.3g} m) is shorter than one "
+                                f"wavelength ({L_design:.3g} m): expect reflection")
+    if L_design and "coupled" in (left.kind, right.kind) and L_design / dx < 20:
+        warnings.append(f"a coupled end radiates the design wave with < 2 % reflection only "
+                        f"above ~20 points per wavelength (here {L_design / dx:.0f}; 5 % "
+                        "at 15) until a state is imposed on it")
 
 
 def model_problems(s: Settings) -> list[str]:
