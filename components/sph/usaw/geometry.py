@@ -251,68 +251,95 @@ def rest_obstacle_on_bed(
     stays a free obstacle). The obstacle must touch the bed along one contiguous chain.
     """
     p = obstacle.points  # clockwise, fluid on the left
-    n = len(p)
     bed_edges = _edges(bed)
-
-    def on_bed(q: FArray) -> bool:
-        return min(_pt_seg(q, a, b) for a, b in bed_edges) <= tol
-
-    contact = [on_bed(p[i]) and on_bed(p[(i + 1) % n]) and on_bed(0.5 * (p[i] + p[(i + 1) % n]))
-               for i in range(n)]
+    contact = _edges_on_bed(p, bed_edges, tol)
     if not any(contact):
         return None
     if all(contact):
         raise ValueError(f"{obstacle.name}: polygon lies entirely on the bed (zero area?)")
-    # contiguous contact chain: find i_end = last contact edge before a free edge
+    chain = _free_chain(p, contact, obstacle.name)
+    # locate both ends on the bed by arc length along the bed
+    s_a, s_b = _arc_length(chain[0], bed_edges), _arc_length(chain[-1], bed_edges)
+    if s_a >= s_b:
+        raise ValueError(f"{obstacle.name}: resting obstacle has inconsistent orientation")
+    return Polyline(points=_splice(bed.points, chain, s_a, s_b, tol), closed=False,
+                    name=bed.name)
+
+
+def _edges_on_bed(p: FArray, bed_edges: list[tuple[FArray, FArray]], tol: float) -> list[bool]:
+    """For each edge p[i] -> p[i + 1] of a closed polygon: both ends and its midpoint lie
+    within ``tol`` of the bed."""
+    n = len(p)
+
+    def on_bed(q: FArray) -> bool:
+        return min(_pt_seg(q, a, b) for a, b in bed_edges) <= tol
+
+    return [on_bed(p[i]) and on_bed(p[(i + 1) % n]) and on_bed(0.5 * (p[i] + p[(i + 1) % n]))
+            for i in range(n)]
+
+
+def _free_chain(p: FArray, contact: list[bool], name: str) -> FArray:
+    """The polygon's points off the bed, from where it leaves the bed to where it returns;
+    the contact edges must form one contiguous chain."""
+    n = len(p)
     starts = [i for i in range(n) if contact[i - 1] and not contact[i]]
     if len(starts) != 1:
-        raise ValueError(f"{obstacle.name}: touches the bed along more than one chain")
+        raise ValueError(f"{name}: touches the bed along more than one chain")
     i0 = starts[0]  # first free edge; free chain runs from p[i0] until contact resumes
     chain = [p[i0]]
     i = i0
     while not contact[i % n]:
         chain.append(p[(i + 1) % n])
         i += 1
-    chain_a = np.asarray(chain)  # from where it leaves the bed to where it returns
-    # locate both ends on the bed by arc length along the bed
-    def arc(q: FArray) -> float:
-        s = 0.0
-        best, sbest = np.inf, 0.0
-        for a, b in bed_edges:
-            L = float(np.hypot(*(b - a)))
-            t = float(np.clip(np.dot(q - a, b - a) / (L * L), 0.0, 1.0))
-            d = float(np.hypot(*(q - a - t * (b - a))))
-            if d < best:
-                best, sbest = d, s + t * L
-            s += L
-        return sbest
+    return np.asarray(chain)
 
-    s_a, s_b = arc(chain_a[0]), arc(chain_a[-1])
-    if s_a >= s_b:
-        raise ValueError(f"{obstacle.name}: resting obstacle has inconsistent orientation")
-    pts: list[FArray] = []
+
+def _arc_length(q: FArray, bed_edges: list[tuple[FArray, FArray]]) -> float:
+    """Arc length along the bed of the bed point nearest to q."""
     s = 0.0
-    bp = bed.points
-    for j in range(len(bp)):
-        if j > 0:
-            s += float(np.hypot(*(bp[j] - bp[j - 1])))
-        if s < s_a - tol:
-            pts.append(bp[j])
-    pts.extend(chain_a)
-    s = 0.0
-    for j in range(len(bp)):
-        if j > 0:
-            s += float(np.hypot(*(bp[j] - bp[j - 1])))
-        if s > s_b + tol:
-            pts.append(bp[j])
-    return Polyline(points=np.asarray(pts, dtype=float), closed=False, name=bed.name)
+    best, sbest = np.inf, 0.0
+    for a, b in bed_edges:
+        L = float(np.hypot(*(b - a)))
+        t = float(np.clip(np.dot(q - a, b - a) / (L * L), 0.0, 1.0))
+        d = float(np.hypot(*(q - a - t * (b - a))))
+        if d < best:
+            best, sbest = d, s + t * L
+        s += L
+    return sbest
+
+
+def _splice(bp: FArray, chain: FArray, s_a: float, s_b: float, tol: float) -> FArray:
+    """The bed's points before arc length s_a, the chain, then the bed's points after s_b."""
+    arc = [0.0]
+    for j in range(1, len(bp)):
+        arc.append(arc[-1] + float(np.hypot(*(bp[j] - bp[j - 1]))))
+    pts: list[FArray] = [bp[j] for j in range(len(bp)) if arc[j] < s_a - tol]
+    pts.extend(chain)
+    pts.extend(bp[j] for j in range(len(bp)) if arc[j] > s_b + tol)
+    return np.asarray(pts, dtype=float)
 
 
 def build_geometry(
     polylines: Sequence[Polyline], dr: float, min_angle_deg: float = 30.0
 ) -> WallGeometry:
-    """Check the polylines and discretise each edge into segments of length ~dr."""
+    """Check the polylines and discretise each edge into segments of length ~dr; then the
+    segments' lengths and normals and the vertices' angles, volumes and normals."""
     check_polylines(polylines, dr, min_angle_deg)
+    vx, vz, (x0, z0, x1, z1), v0, v1 = _discretise(polylines, dr)
+    length = np.hypot(x1 - x0, z1 - z0)
+    tx, tz = (x1 - x0) / length, (z1 - z0) / length
+    nx, nz = -tz, tx
+    angle, volume, v_nx, v_nz = _vertex_properties(vx.size, v0, v1, tx, tz, length, dr)
+    return WallGeometry(
+        dr=float(dr), x0=x0, z0=z0, x1=x1, z1=z1, nx=nx, nz=nz, length=length, v0=v0, v1=v1,
+        vx=vx, vz=vz, v_angle=angle, v_volume=volume, v_nx=v_nx, v_nz=v_nz,
+    )
+
+
+def _discretise(polylines: Sequence[Polyline], dr: float
+                ) -> tuple[FArray, FArray, tuple[FArray, ...], IArray, IArray]:
+    """Vertices (x, z) every ~dr along the polylines' edges, the segments' end points
+    (x0, z0, x1, z1) and the vertex numbers v0, v1 at each segment's start and end."""
     xs0, zs0, xs1, zs1, vv0, vv1 = [], [], [], [], [], []
     vx: list[float] = []
     vz: list[float] = []
@@ -339,13 +366,16 @@ def build_geometry(
             zs1.append(pts[j][1])
             vv0.append(base + i)
             vv1.append(base + j)
-    x0, z0, x1, z1 = (np.asarray(a, dtype=float) for a in (xs0, zs0, xs1, zs1))
-    length = np.hypot(x1 - x0, z1 - z0)
-    tx, tz = (x1 - x0) / length, (z1 - z0) / length
-    nx, nz = -tz, tx
-    v0, v1 = np.asarray(vv0, dtype=np.int64), np.asarray(vv1, dtype=np.int64)
-    nvert = len(vx)
-    # vertex angle, volume and normal
+    ends = tuple(np.asarray(a, dtype=float) for a in (xs0, zs0, xs1, zs1))
+    return (np.asarray(vx), np.asarray(vz), ends, np.asarray(vv0, dtype=np.int64),
+            np.asarray(vv1, dtype=np.int64))
+
+
+def _vertex_properties(nvert: int, v0: IArray, v1: IArray, tx: FArray, tz: FArray,
+                       length: FArray, dr: float) -> tuple[FArray, FArray, FArray, FArray]:
+    """Each vertex's fluid-side angle (pi at an open end), its wall volume (angle / 2 pi
+    times dr times half of each adjoining segment) and its unit normal (the mean of the
+    adjoining segments' normals)."""
     seg_in = np.full(nvert, -1, dtype=np.int64)  # segment ending at the vertex
     seg_out = np.full(nvert, -1, dtype=np.int64)  # segment starting at the vertex
     seg_in[v1] = np.arange(v1.size)
@@ -359,6 +389,7 @@ def build_geometry(
     np.add.at(lsum, v1, 0.5 * length)
     np.add.at(lsum, v0, 0.5 * length)
     volume = angle / (2.0 * np.pi) * dr * lsum
+    nx, nz = -tz, tx
     vnx = np.zeros(nvert)
     vnz = np.zeros(nvert)
     np.add.at(vnx, v1, nx)
@@ -367,11 +398,7 @@ def build_geometry(
     np.add.at(vnz, v0, nz)
     nn = np.hypot(vnx, vnz)
     nn[nn == 0.0] = 1.0
-    return WallGeometry(
-        dr=float(dr), x0=x0, z0=z0, x1=x1, z1=z1, nx=nx, nz=nz, length=length, v0=v0, v1=v1,
-        vx=np.asarray(vx), vz=np.asarray(vz), v_angle=angle, v_volume=volume,
-        v_nx=vnx / nn, v_nz=vnz / nn,
-    )
+    return angle, volume, vnx / nn, vnz / nn
 
 
 def geometry_from_scene(scene: dict, dr: float | None = None) -> WallGeometry:
