@@ -156,54 +156,83 @@ def nwogu_solitary_exact(a_over_h: float, alpha: float = ALPHA, n: int = 512,
     Returns xi, eta, u on the collocation points and C (all over h, sqrt(g h)).
     """
     c0 = nwogu_solitary_celerity(a_over_h, alpha)
+    xi, k, D2 = _periodic_collocation(c0, alpha, n)
+    eta, u, _ = nwogu_solitary(xi, a_over_h, 1.0, 0.0, 1.0, alpha)
+    fold, rows = _even_fold(n)
+    L = np.eye(n) + alpha * D2               # 1 + alpha d2/dxi2
+    c = c0
+    for _ in range(50):
+        J, rhs = _newton_system(u, c, a_over_h, alpha, k, D2, L, fold, rows)
+        step = scipy.linalg.lu_solve(scipy.linalg.lu_factor(J), -rhs)
+        u = u + step[:-1][fold]
+        c = c + step[-1]
+        if np.abs(rhs).max() < tol:
+            break
+    else:
+        raise RuntimeError(f"Nwogu solitary wave a/h = {a_over_h}: Newton did not converge")
+    eta = c * (u + alpha * _d2(u, k)) - 0.5 * u * u
+    return xi, eta, u, float(c)
+
+
+def _periodic_collocation(c0: float, alpha: float, n: int
+                          ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """n points on a periodic interval of 20 decay lengths 1/B either side of the crest
+    (B of Wei & Kirby's profile at celerity c0), their wavenumbers and the Fourier
+    second-derivative matrix."""
     a1 = alpha + 1 / 3
     B = np.sqrt((c0**2 - 1) / (4 * (a1 - alpha * c0**2)))
     half = 20.0 / B
     xi = np.linspace(-half, half, n, endpoint=False)
     k = 2 * np.pi * np.fft.fftfreq(n, xi[1] - xi[0])
     D2 = np.real(np.fft.ifft(-(k**2)[:, None] * np.fft.fft(np.eye(n), axis=0), axis=0))
-    eta, u, _ = nwogu_solitary(xi, a_over_h, 1.0, 0.0, 1.0, alpha)
-    c = c0
+    return xi, k, D2
+
+
+def _even_fold(n: int) -> tuple[np.ndarray, np.ndarray]:
+    """Even functions on the n points: u_j = v_{fold[j]} with v on xi >= 0 (indices
+    n/2 .. n, n wrapping to 0); ``rows`` are those points' indices."""
     i0 = n // 2
-    I = np.eye(n)
-    # even functions: u_j = v_{fold[j]} with v on xi >= 0 (indices i0 .. n, n wrapping to 0)
     m = n // 2 + 1
     fold = np.abs(np.arange(n) - i0)
     fold[0] = m - 1                          # xi[0] = -half mirrors +half
-    rows = np.arange(i0, i0 + m) % n
+    return fold, np.arange(i0, i0 + m) % n
 
-    def even_columns(M):
-        # M @ E without a BLAS call (E is a 0/1 selection; OpenBLAS thread pools of numpy
-        # and scipy starve each other on two cores, costing ~0.25 s per call here)
-        out = np.zeros((m, M.shape[0]))
-        np.add.at(out, fold, M.T)
-        return out.T
 
-    def d2(f):
-        return np.real(np.fft.ifft(-(k**2) * np.fft.fft(f)))
+def _even_columns(M: np.ndarray, fold: np.ndarray) -> np.ndarray:
+    """M @ E for the even fold E, without a BLAS call (E is a 0/1 selection; OpenBLAS
+    thread pools of numpy and scipy starve each other on two cores, costing ~0.25 s per
+    call here)."""
+    out = np.zeros((int(fold.max()) + 1, M.shape[0]))
+    np.add.at(out, fold, M.T)
+    return out.T
 
-    for _ in range(50):
-        upp = d2(u)
-        eta = c * (u + alpha * upp) - 0.5 * u * u
-        F = -c * eta + (1 + eta) * u + a1 * upp
-        deta_du = c * (I + alpha * D2) - np.diag(u)
-        deta_dc = u + alpha * upp
-        J = np.zeros((m + 1, m + 1))
-        J[:m, :m] = even_columns(((-c + u)[:, None] * deta_du + np.diag(1 + eta) + a1 * D2)[rows])
-        J[:m, m] = (-eta + (u - c) * deta_dc)[rows]
-        J[m, :m] = even_columns(deta_du[i0:i0 + 1])[0]
-        J[m, m] = deta_dc[i0]
-        rhs = np.concatenate([F[rows], [eta[i0] - a_over_h]])
-        J[np.abs(J) < 1e-14 * np.abs(J).max()] = 0.0   # no denormals in the LU (100x slower)
-        step = scipy.linalg.lu_solve(scipy.linalg.lu_factor(J), -rhs)
-        u = u + step[:m][fold]
-        c = c + step[m]
-        if np.abs(rhs).max() < tol:
-            break
-    else:
-        raise RuntimeError(f"Nwogu solitary wave a/h = {a_over_h}: Newton did not converge")
-    eta = c * (u + alpha * d2(u)) - 0.5 * u * u
-    return xi, eta, u, float(c)
+
+def _d2(f: np.ndarray, k: np.ndarray) -> np.ndarray:
+    return np.real(np.fft.ifft(-(k**2) * np.fft.fft(f)))
+
+
+def _newton_system(u: np.ndarray, c: float, a_over_h: float, alpha: float, k: np.ndarray,
+                   D2: np.ndarray, L: np.ndarray, fold: np.ndarray, rows: np.ndarray
+                   ) -> tuple[np.ndarray, np.ndarray]:
+    """Newton's Jacobian in (v, C) and residual of the travelling-wave mass equation on
+    the even half, with the amplitude condition eta(0) = a as the last row."""
+    m = rows.size
+    i0 = int(rows[0])
+    a1 = alpha + 1 / 3
+    upp = _d2(u, k)
+    eta = c * (u + alpha * upp) - 0.5 * u * u
+    F = -c * eta + (1 + eta) * u + a1 * upp
+    deta_du = c * L - np.diag(u)
+    deta_dc = u + alpha * upp
+    J = np.zeros((m + 1, m + 1))
+    J[:m, :m] = _even_columns(((-c + u)[:, None] * deta_du + np.diag(1 + eta) + a1 * D2)[rows],
+                              fold)
+    J[:m, m] = (-eta + (u - c) * deta_dc)[rows]
+    J[m, :m] = _even_columns(deta_du[i0:i0 + 1], fold)[0]
+    J[m, m] = deta_dc[i0]
+    rhs = np.concatenate([F[rows], [eta[i0] - a_over_h]])
+    J[np.abs(J) < 1e-14 * np.abs(J).max()] = 0.0   # no denormals in the LU (100x slower)
+    return J, rhs
 
 
 def fourier_interpolate(xi: np.ndarray, f: np.ndarray, xq: np.ndarray) -> np.ndarray:
