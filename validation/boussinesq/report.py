@@ -14,22 +14,15 @@ import json
 import tomllib
 from pathlib import Path
 
-import matplotlib
+import numpy as np
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
+from components.boussinesq.dispersion import omega_airy, omega_nwogu
+from components.boussinesq.service import BoussinesqService
+from validation.boussinesq import cases
+from validation.boussinesq.oracles import EULER_SOLITARY, omega_semidiscrete
+from validation.figures import pyplot, save
 
-from components.boussinesq.dispersion import (  # noqa: E402
-    ALPHA,
-    ALPHA1,
-    d1_symbol,
-    d2_symbol,
-    omega_airy,
-    omega_nwogu,
-)
-from components.boussinesq.service import BoussinesqService  # noqa: E402
-from validation.boussinesq import cases  # noqa: E402
+plt = pyplot()
 
 G = 9.81
 ROOT = Path(__file__).resolve().parents[2]
@@ -69,14 +62,12 @@ def dispersion(out: Path) -> None:
     a2.set_xlabel("kh")
     a2.set_ylabel("measured / Nwogu theory - 1 (%)")
     a2.legend()
-    fig.tight_layout()
-    fig.savefig(out / "boussinesq_dispersion.png", dpi=110)
-    plt.close(fig)
+    save(fig, out / "boussinesq_dispersion.png")
 
 
 def solitary(out: Path) -> None:
     fig, axes = plt.subplots(2, 1, figsize=(8, 7))
-    euler = {0.1: 1.048548, 0.2: 1.094345}
+    euler = EULER_SOLITARY
     for model, ls in (("nwogu", "-"), ("fnl", "--")):
         for a in (0.1, 0.2):
             r = cases.solitary_run(model, a, every=25, keep_profiles=(a == 0.2))
@@ -100,15 +91,7 @@ def solitary(out: Path) -> None:
     axes[1].set_xlabel("distance travelled by the crest (depths)")
     axes[1].set_ylabel("crest height / a")
     axes[1].legend(fontsize=8)
-    fig.tight_layout()
-    fig.savefig(out / "boussinesq_solitary.png", dpi=110)
-    plt.close(fig)
-
-
-def _omega_semidiscrete(k, h, dx):
-    th, r2 = k * dx, (h / dx) ** 2
-    return np.sqrt(G * h * (d1_symbol(th) / dx) ** 2 * (1 - ALPHA1 * r2 * d2_symbol(th))
-                   / (1 - ALPHA * r2 * d2_symbol(th)))
+    save(fig, out / "boussinesq_solitary.png")
 
 
 def convergence(out: Path) -> None:
@@ -116,8 +99,8 @@ def convergence(out: Path) -> None:
     es = [cases.standing_wave_error(p, 1600, 1e-12, lambda k, h, dx: omega_nwogu(k, h, G))
           for p in ppws]
     nts = [10, 14, 20, 28, 40, 56, 80, 113, 160]
-    et = [cases.standing_wave_error(20, n, 1e-12, _omega_semidiscrete) for n in nts]
-    et4 = [cases.standing_wave_error(20, n, 1e-4, _omega_semidiscrete) for n in nts]
+    et = [cases.standing_wave_error(20, n, 1e-12, omega_semidiscrete) for n in nts]
+    et4 = [cases.standing_wave_error(20, n, 1e-4, omega_semidiscrete) for n in nts]
     def orders(err, n):
         return list(np.diff(np.log(err)) / np.diff(np.log(1 / np.array(n))))
 
@@ -140,9 +123,7 @@ def convergence(out: Path) -> None:
     a2.set_xlabel("dt / T")
     a2.set_title("time (vs semi-discrete exact), 20 points/wavelength")
     a2.legend()
-    fig.tight_layout()
-    fig.savefig(out / "boussinesq_convergence.png", dpi=110)
-    plt.close(fig)
+    save(fig, out / "boussinesq_convergence.png")
 
 
 def dam_break(out: Path) -> None:
@@ -170,9 +151,7 @@ def dam_break(out: Path) -> None:
     ax.set_ylabel("depth h + eta (m)")
     ax.set_title("Dam break, h_left = 1 m, h_right = 0.5 m, dx = 5 cm")
     ax.legend()
-    fig.tight_layout()
-    fig.savefig(out / "boussinesq_dam_break.png", dpi=110)
-    plt.close(fig)
+    save(fig, out / "boussinesq_dam_break.png")
 
 
 def swap(out: Path) -> None:
@@ -201,9 +180,7 @@ def swap(out: Path) -> None:
                  "boussinesq.model changes")
     ax.set_xlim(8, 20)
     ax.legend(ncol=2, fontsize=8)
-    fig.tight_layout()
-    fig.savefig(out / "boussinesq_swap.png", dpi=110)
-    plt.close(fig)
+    save(fig, out / "boussinesq_swap.png")
 
 
 def beji_battjes(out: Path) -> None:
@@ -222,9 +199,7 @@ def beji_battjes(out: Path) -> None:
                       f"time shift {r['shift_s']:.2f} s fitted at x = 2 m")
     axes[-1].set_xlim(30, 45)
     axes[-1].set_xlabel("t (s)")
-    fig.tight_layout()
-    fig.savefig(out / "boussinesq_beji_battjes.png", dpi=110)
-    plt.close(fig)
+    save(fig, out / "boussinesq_beji_battjes.png")
 
 
 def sponge_and_height(out: Path) -> None:

@@ -182,12 +182,9 @@ def poiseuille(n: int = 20, h_over_dr: float = 1.5, times=(0.01, 0.03, 0.1, 1.0)
 
 
 def figures(tank: dict, dam: dict, pois: list[dict], out: Path) -> None:
-    import matplotlib
+    from validation.figures import pyplot, save
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    out.mkdir(parents=True, exist_ok=True)
+    plt = pyplot()
     H = 0.5
     fig, ax = plt.subplots(1, 2, figsize=(10, 4))
     h = np.array(tank["hist"])
@@ -204,9 +201,7 @@ def figures(tank: dict, dam: dict, pois: list[dict], out: Path) -> None:
     ax[1].plot(1 - z / H, z / H, "k-", label="rho g (H - z)")
     ax[1].set(xlabel="p / (rho g H)", ylabel="z / H", title="Pressure")
     ax[1].legend(fontsize=8)
-    fig.tight_layout()
-    fig.savefig(out / "sph_hydrostatic.png", dpi=110)
-    plt.close(fig)
+    save(fig, out / "sph_hydrostatic.png")
 
     fig, ax = plt.subplots(1, 2, figsize=(11, 4.2))
     mm = measured_front("martin_moyce_1952")
@@ -227,9 +222,7 @@ def figures(tank: dict, dam: dict, pois: list[dict], out: Path) -> None:
         fig.colorbar(sc, ax=ax[1], label="p (Pa)")
         ax[1].set(aspect="equal", xlim=(0, 4), ylim=(0, 2.1), xlabel="x / L", ylabel="z / L",
                   title="particles at T = 2")
-    fig.tight_layout()
-    fig.savefig(out / "sph_dam_break.png", dpi=110)
-    plt.close(fig)
+    save(fig, out / "sph_dam_break.png")
 
     fig, ax = plt.subplots(1, len(pois), figsize=(5 * len(pois), 4), squeeze=False)
     for a, po in zip(ax[0], pois, strict=True):
@@ -242,9 +235,7 @@ def figures(tank: dict, dam: dict, pois: list[dict], out: Path) -> None:
         a.set(xlabel="u / u_max", ylabel="z (mm)",
               title=f"Poiseuille, {po['n']} across, h/dr = {po['h_over_dr']}")
         a.legend(fontsize=7)
-    fig.tight_layout()
-    fig.savefig(out / "sph_poiseuille.png", dpi=110)
-    plt.close(fig)
+    save(fig, out / "sph_poiseuille.png")
 
 
 def main() -> None:

@@ -18,20 +18,10 @@ from __future__ import annotations
 
 import math
 import sys
-from pathlib import Path
 
 import numpy as np
 
-FIG = Path(__file__).resolve().parents[3] / "docs" / "figures"
-
-
-def _plt():
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
+from validation.figures import FIGURES, pyplot, save
 
 
 def fig_gamma() -> None:
@@ -56,7 +46,7 @@ def fig_gamma() -> None:
                                                               [0.0, -1.0]]}
     cref = {90: [(0.25, 0.46085), (0.5, 0.67730), (1.0, 0.94335)],
             270: [(0.25, 0.89692), (0.5, 0.96969), (1.0, 0.99963)]}
-    plt = _plt()
+    plt = pyplot()
     fig, ax = plt.subplots(1, 2, figsize=(10, 4))
     ax[0].plot(d / h, gam, "k-", label=r"$\gamma$ closed form")
     ax[0].plot(d / h, hg, "b-", label=r"$h|\nabla\gamma|$ closed form")
@@ -91,9 +81,7 @@ def fig_gamma() -> None:
     ax[1].set_ylabel(r"$\gamma$")
     ax[1].set_title("corner bisector")
     ax[1].legend(fontsize=8)
-    fig.tight_layout()
-    FIG.mkdir(parents=True, exist_ok=True)
-    fig.savefig(FIG / "sph_usaw_gamma.png", dpi=110)
+    save(fig, FIGURES / "sph_usaw_gamma.png")
 
 
 def _quad_corner(deg: int, d: float, h: float, integrate) -> float:
@@ -119,7 +107,7 @@ def fig_loglaw() -> None:
     c = Column(depth=0.1, rows=40, ustar=0.02, nu=1e-6)
     R, us = c.rows, c.ustar_ref
     c.set_rows(np.full(R, 0.4), np.full(R, us * us / 0.3), np.full(R, us**3 / (0.41 * 0.05)))
-    plt = _plt()
+    plt = pyplot()
     fig, ax = plt.subplots(1, 2, figsize=(10, 4))
     for t_end, sty in ((10.0, ":"), (50.0, "--"), (150.0, "-")):
         c.run(t_end)
@@ -145,8 +133,7 @@ def fig_loglaw() -> None:
     ax[1].set_xlim(0.0, 3.0)  # k_eq -> 0 at the free surface, where k/k_eq grows to ~20
     ax[1].axvline(1.0, color="r", lw=0.5)
     ax[1].legend(fontsize=8)
-    fig.tight_layout()
-    fig.savefig(FIG / "sph_usaw_loglaw.png", dpi=110)
+    save(fig, FIGURES / "sph_usaw_loglaw.png")
 
 
 def bed_pressure(s) -> np.ndarray:
@@ -225,7 +212,7 @@ def tank_cwall() -> None:
 def fig_tank() -> None:
     H = 0.5
     runs = {nd: run_tank(nd, H=H) for nd in (25, 50)}
-    plt = _plt()
+    plt = pyplot()
     fig, ax = plt.subplots(1, 3, figsize=(14, 4))
     for nd, r in runs.items():
         ax[0].plot(r["t"], r["p_bed"][:, 1], label=f"dr = H/{nd}")
@@ -249,8 +236,7 @@ def fig_tank() -> None:
     ax[2].legend(fontsize=8)
     fig.suptitle("USAW hydrostatic tank, H = 0.5 m, c0 = 10 sqrt(gH), alpha = 0.05, h = 1.5 dr, "
                  "usaw_cwall = 2")
-    fig.tight_layout()
-    fig.savefig(FIG / "sph_usaw_tank.png", dpi=110)
+    save(fig, FIGURES / "sph_usaw_tank.png")
 
 
 def initial_balance() -> None:
