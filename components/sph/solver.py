@@ -76,6 +76,10 @@ class Solver:
                              "the MPI service (components.sph.mpi.service:MPISPHService "
                              "under mpiexec, as `wavecouple run` starts it) runs on several")
 
+    def owns_x(self, x: float) -> bool:
+        """Whether the particles at x are this process's (an MPI rank owns one slab)."""
+        return True
+
     def _make_halo(self):
         """The ghost rows appended after the owned ones (periodic ends), or None."""
         return PeriodicHalo(self.p.x0, self.p.x1, self.p.h) if self.p.left == "periodic" \

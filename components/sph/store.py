@@ -61,6 +61,7 @@ class ParticleStore:
         self.n_halo = 0  # ghost rows at the end of [0, n) (periodic/MPI halo); not owned
         self.version = 0
         self.next_id = 0
+        self.id_stride = 1  # an MPI rank r of R makes ids r, r + R, ... (unique over ranks)
         self.defaults: dict[str, float] = {}
         self.f: dict[str, np.ndarray] = {}
         self.kind = np.zeros(self.capacity, dtype=np.int32)
@@ -138,8 +139,8 @@ class ParticleStore:
         for name, a in self.f.items():
             a[sl] = values.get(name, self.defaults[name])
         self.kind[sl] = kind
-        self.ids[sl] = np.arange(self.next_id, self.next_id + k)
-        self.next_id += k
+        self.ids[sl] = self.next_id + self.id_stride * np.arange(k)
+        self.next_id += self.id_stride * k
         self.n += k
         return sl
 

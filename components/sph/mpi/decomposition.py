@@ -6,6 +6,10 @@ takes part in the neighbour search and the pair loops). The load is checked ever
 ``CHECK_EVERY`` steps; when the largest rank holds more than ``IMBALANCE_RATIO`` times the
 mean count the bounds are recomputed from a global histogram of x (``HIST_BINS`` bins over
 the owned x range, summed over ranks) and the particles migrate to their new owners.
+
+Inner bounds stay inside ``limits`` (``open_boundary.config.rank_limits``: the first rank
+keeps the inlet buffer and the fluid beside it, the last the outlet), so the open boundary
+works on one rank's rows; the balance is the best such cut.
 """
 
 from __future__ import annotations
@@ -37,10 +41,15 @@ class SlabDecomposition:
         self.bounds = np.array([-np.inf, *([0.0] * (self.size - 1)), np.inf])
         self.rebalances = 0
         self.imbalance = 1.0
+        self.limits = (-np.inf, np.inf)
+
+    def _clamp(self, b: np.ndarray) -> np.ndarray:
+        b[1:-1] = np.clip(b[1:-1], *self.limits)
+        return b
 
     def set_from_all(self, x_all: np.ndarray) -> None:
         """Initial bounds from every particle's x (each rank holds the same full set)."""
-        self.bounds = quantile_bounds(x_all, self.size)
+        self.bounds = self._clamp(quantile_bounds(x_all, self.size))
 
     @property
     def lo(self) -> float:
@@ -77,6 +86,7 @@ class SlabDecomposition:
         k = np.searchsorted(cum, target, side="left")
         new = self.bounds.copy()
         new[1:-1] = edges[np.minimum(k + 1, HIST_BINS)]
+        self._clamp(new)
         if np.array_equal(new, self.bounds):
             return False
         self.bounds = new

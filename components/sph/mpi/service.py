@@ -18,7 +18,8 @@ The workers wait for a command with a non-blocking receive polled every ``POLL_S
 the wave model). Rank 0's exit sends the workers ``exit``; any rank dying ends the job
 (mpiexec stops the others), which the launcher sees as the service's death.
 
-Checkpoints hold every rank's rows and the slab bounds; they restore on as many ranks.
+Checkpoints hold every rank's rows, the slab bounds, each rank's next particle id and the
+open boundary's zones (each from the rank holding it); they restore on as many ranks.
 Not available on more than one rank (one-line refusals): the scene features
 ``support.unsupported`` lists.
 """
@@ -165,8 +166,21 @@ class MPISPHService(SPHService):
         g["rho_max_ratio"] = self._sum(g["rho_max_ratio"], MPI.MAX)
         g["escaped"] = int(self._sum(g["escaped"]))
         d["guard"] = g
+        d["created"] = int(self._sum(s.created))
+        d["deleted"] = int(self._sum(s.deleted))
+        if s.boundary is not None:
+            d["open_boundary"] = self._merged_boundary(s.boundary.diagnostics())
         d["mpi"] = {**s.exchange_stats(), "pids": self.comm.allgather(os.getpid())}
         return d
+
+    def _merged_boundary(self, local: dict) -> dict:
+        """Collective: each zone's entry from the rank holding it (the scene's zone order),
+        the timing of the slowest rank."""
+        parts = self.comm.allgather(local)
+        names = self._s().boundary.zone_names
+        out = {k: next(p[k] for p in parts if k in p) for k in names}
+        out["timing"] = {k: max(p["timing"][k] for p in parts) for k in local["timing"]}
+        return out
 
     @collective
     def checkpoint(self) -> dict[str, Any]:
@@ -176,6 +190,10 @@ class MPISPHService(SPHService):
         local = SPHService.checkpoint(self)
         if self.size == 1 or self._depth > 1:
             return local
+        s = self._s()
+        created, deleted = int(self._sum(s.created)), int(self._sum(s.deleted))
+        zones = self.comm.gather(None if s.boundary is None else local["open_boundary"]
+                                 ["zones"], root=0)
         parts = self.comm.gather(local["store"], root=0)
         if self.rank != 0:
             return None
@@ -184,9 +202,15 @@ class MPISPHService(SPHService):
         store["n"] = int(sum(p["n"] for p in parts))
         store["next_id"] = int(max(p["next_id"] for p in parts))
         counts = [int(p["n"]) for p in parts]
-        bounds = self._s().decomp.bounds[1:-1].tolist()
-        return {**local, "store": store,
-                "mpi": {"ranks": self.size, "counts": counts, "bounds": bounds}}
+        bounds = s.decomp.bounds[1:-1].tolist()
+        out = {**local, "store": store, "created": created, "deleted": deleted,
+               "mpi": {"ranks": self.size, "counts": counts, "bounds": bounds,
+                       "next_ids": [int(p["next_id"]) for p in parts]}}
+        if s.boundary is not None:   # every rank's zones, in the scene's order
+            by_name = {z["name"]: z for zs in zones for z in zs}
+            out["open_boundary"] = {**local["open_boundary"],
+                                    "zones": [by_name[k] for k in s.boundary.zone_names]}
+        return out
 
     @collective
     def restore(self, state: dict[str, Any]) -> None:
@@ -198,32 +222,51 @@ class MPISPHService(SPHService):
         s = self._s()
         mpi = state.get("mpi") if isinstance(state, dict) else None
         st = state.get("store") if isinstance(state, dict) else None
-        ok = (isinstance(mpi, dict) and set(mpi) == {"ranks", "counts", "bounds"}
+        ok = (isinstance(mpi, dict) and set(mpi) == {"ranks", "counts", "bounds", "next_ids"}
               and isinstance(st, dict) and isinstance(mpi["counts"], list)
-              and isinstance(mpi["bounds"], list))
+              and isinstance(mpi["bounds"], list) and isinstance(mpi["next_ids"], list))
         if not ok or mpi["ranks"] != self.size:
             made = f"{mpi['ranks']} ranks" if ok else "one process"
             raise ValueError(f"restore: the checkpoint was made on {made}, this service runs "
                              f"on {self.size} (sph.ranks); restore it on as many")
-        counts = mpi["counts"]
+        counts, next_ids = mpi["counts"], mpi["next_ids"]
         if len(counts) != self.size or len(mpi["bounds"]) != self.size - 1 or any(
                 type(c) is not int or c < 0 for c in counts) or sum(counts) != st.get("n"):
             raise ValueError(f"restore: mpi.counts {counts!r} / mpi.bounds do not split "
                              f"store.n = {st.get('n')!r} over {self.size} ranks")
-        off = sum(counts[:self.rank])
-        cnt = counts[self.rank]
-        part = {k: (v[off:off + cnt] if isinstance(v, np.ndarray) else v) for k, v in st.items()}
-        part["n"] = cnt
-        local = {k: v for k, v in state.items() if k != "mpi"}
-        local["store"] = part
+        if len(next_ids) != self.size or any(type(k) is not int or k < 0 for k in next_ids):
+            raise ValueError(f"restore: mpi.next_ids {next_ids!r}: expected {self.size} "
+                             "non-negative integers")
         s.pending_bounds = np.array([-np.inf, *map(float, mpi["bounds"]), np.inf])
         try:
-            SPHService.restore(self, local)
+            SPHService.restore(self, self._part(state, s))
         except Exception as e:
             if s.pending_bounds is not None:   # refused here: the others wait for a verdict
                 s.pending_bounds = None
                 self.comm.allgather(str(e))
             raise
+        # the counters' totals live on rank 0; each rank continues its own id sequence
+        if self.rank != 0:
+            s.created = s.deleted = 0
+        s.store.next_id = next_ids[self.rank]
+
+    def _part(self, state: dict[str, Any], s: MPISolver) -> dict[str, Any]:
+        """This rank's share of a checkpoint (its rows, its open-boundary zones), in the
+        serial checkpoint's form."""
+        mpi, st = state["mpi"], state["store"]
+        off = sum(mpi["counts"][:self.rank])
+        cnt = mpi["counts"][self.rank]
+        part = {k: (v[off:off + cnt] if isinstance(v, np.ndarray) else v) for k, v in st.items()}
+        part["n"] = cnt
+        local = {k: v for k, v in state.items() if k != "mpi"}
+        local["store"] = part
+        ob = state.get("open_boundary")
+        if s.boundary is not None and isinstance(ob, dict) and isinstance(ob.get("zones"), list):
+            names = [z.name for z in s.boundary.zones]
+            local["open_boundary"] = {**ob, "zones": [z for z in ob["zones"] if
+                                                      isinstance(z, dict) and
+                                                      z.get("name") in names]}
+        return local
 
     # -- parallel answers --------------------------------------------------------------
     def _n_active(self) -> int:

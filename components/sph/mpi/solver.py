@@ -12,9 +12,11 @@ kernels; per step, after the drift:
 4. the next dt: each rank's limit and stability-guard verdict are reduced in one
    ``Allreduce`` (min dt; any failure stops every rank with the failing rank's message).
 
-Global sums (fluid mass) are reductions too. Not available on more than one rank (refused
-by :func:`check_supported`): the open boundary and damping zone, periodic ends, USAW walls,
-viscosity models other than artificial.
+Global sums (fluid mass) are reductions too. The open boundary runs on the rank owning
+each buffer (the slab bounds keep the inlet on the first rank and the outlet on the last,
+``decomposition.SlabDecomposition.limits``); the damping zone acts on every rank's rows.
+Not available on more than one rank (refused by :func:`check_supported`): periodic ends,
+USAW walls, viscosity models other than artificial.
 """
 
 from __future__ import annotations
@@ -25,6 +27,7 @@ import numpy as np
 from mpi4py import MPI
 
 from ..guard import SPHInstabilityError
+from ..open_boundary.config import rank_limits
 from ..params import SPHParams
 from ..solver import Solver
 from ..store import WALL
@@ -62,8 +65,15 @@ class MPISolver(SharesComm, Solver):
         n = s.n
         self.n_global0 = n
         x = s["x"][:n]
+        if self.size > 1:
+            self.decomp.limits = rank_limits(self.p)
         self.decomp.set_from_all(x)
         s.remove(~self.decomp.owns(x))
+        # every rank holds ids 0..n-1 of the same initial set; new ones are unique over ranks
+        s.next_id, s.id_stride = n + self.rank, self.size
+
+    def owns_x(self, x: float) -> bool:
+        return self.decomp.lo <= x < self.decomp.hi
 
     def _make_halo(self) -> MPIHalo:
         return MPIHalo(self.comm, self.search.cs)

@@ -9,12 +9,14 @@ from typing import Any
 def unsupported(p: Any) -> list[str]:
     """Settings of an [sph] table (``SPHOptions`` or ``SPHParams``) the MPI solver cannot
     run on more than one rank, one line each."""
-    from ..open_boundary.solver import needs_boundary  # lazy: numba kernels behind it
+    from ..open_boundary.config import rank_limits
 
     out = []
-    if needs_boundary(p):
-        out.append(f"the open boundary / damping zone (sph.left={p.left!r}, sph.right="
-                   f"{p.right!r}, sph.damping_length={p.damping_length})")
+    lo, hi = rank_limits(p)
+    if lo >= hi:
+        out.append(f"sph.x0..x1 = {p.x0}..{p.x1}: too short to cut into slabs that keep each "
+                   f"buffer and the fluid beside it on one rank (a cut must lie in "
+                   f"{lo:.4g} < x < {hi:.4g})")
     if p.left == "periodic":
         out.append("periodic ends (sph.left = sph.right = 'periodic')")
     if p.walls != "dummy":

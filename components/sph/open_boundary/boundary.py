@@ -104,6 +104,12 @@ class OpenBoundary:
         for z in self.zones:
             z.level_ref = z.level
             z.u_mean = math.nan
+        # an MPI rank keeps the zones of its slab (the inlet on the first, the outlet on
+        # the last); the driving data and the damping zone are every rank's
+        self.zone_names = [z.name for z in self.zones]
+        self.zones = [z for z in self.zones if solver.owns_x(z.x_in)]
+        if self.driven not in self.zones:
+            self.driven = None
         self.damping = None
         if cfg.damping_length > 0:
             zb = float(K.bed_at(p.x1, self.bed_x, self.bed_z))
@@ -140,6 +146,7 @@ class OpenBoundary:
 
     def _fill_initial(self) -> None:
         s = self.store
+        s.n, s.n_halo = s.n_owned, 0    # appended after the owned rows, not after ghosts
         for zone in self.zones:
             keep = zone.site_z < zone.level
             xs, zs = zone.site_x[keep], zone.site_z[keep]
@@ -232,6 +239,9 @@ class OpenBoundary:
                 n_out, a_c = self._control(zone, n, n0, n_out)
                 a_l += a_c
             levels.append((zone, n0, n_out, a_t, a_l))
+        # ghost rows (an MPI run's halo) go before rows are deleted or appended; the
+        # solver's neighbour pass after the drift brings them back
+        s.n, s.n_halo = n, 0
         ndel = K.apply_kinds(n, self.flags, kind, self.mask)
         if ndel:
             s.remove(self.mask)
@@ -397,9 +407,13 @@ class OpenBoundary:
 
     def interface_state(self) -> dict[str, float]:
         """Window averages (t = window centre); the instantaneous values before any step."""
-        if self.driven is None:
+        if self.drive is None:
             raise ValueError("interface_state: the scene has no open boundary "
                              "(sph.left = 'open')")
+        if self.driven is None:     # an MPI rank without the inlet: its owner answers
+            nan = math.nan
+            return {"t": self.solver.t, "eta": nan, "eta_surface": nan, "u_alpha": nan,
+                    "mass_flux": nan}
         T = self.acc[3]
         if T > 0:
             eta, eta_s, ua = (self.acc[:3] / T).tolist()

@@ -9,6 +9,8 @@ The options themselves (buffer, outlet, damping zone; defaults, bounds, meaning)
 
 from __future__ import annotations
 
+import math
+
 from ..options import OpenBoundaryOptions
 
 DENSITY_MODES = {"hydrostatic": 0, "extrapolated": 1}   # the kernels' codes
@@ -41,3 +43,19 @@ def check_config(c: OpenBoundaryOptions, h_over_dr: float, dr: float, x0: float,
         e.append(f"sph.x0..x1 = {x0}..{x1}: the fluid domain must be longer than the "
                  "buffers plus 4 dr")
     return e
+
+
+def rank_limits(p) -> tuple[float, float]:
+    """(lo, hi): an MPI run's slab bounds stay inside lo < x < hi, so that each buffer zone,
+    the fluid its particles' mirror points read and the column measured next to it belong
+    to one rank (the first rank holds the inlet at x0, the last the outlet at x1).
+
+    ``p``: the [sph] options or parameters; lo > hi means no cut can do that."""
+    h = p.h_over_dr * p.dr
+    column = p.interface_column * p.dr
+    lo, hi = -math.inf, math.inf
+    if p.left == "open":
+        lo = p.x0 + max(p.buffer_layers * p.dr, column) + 2.0 * h
+    if p.right == "outlet":
+        hi = p.x1 - max(p.outlet_layers * p.dr, column) - 2.0 * h
+    return lo, hi
