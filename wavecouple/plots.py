@@ -382,12 +382,13 @@ def _flume_figures(run: Path, ds, bed: np.ndarray | None, lay: Layout,
                 row[1].set_title(f"t = {t:.2f} s, SPH region", fontsize=9, loc="left")
                 row[1].set_xlim(*zoom)
         if q is not None:
-            # the key sits in the first close-up (still water at t = 0 leaves room above
-            # it), on an empty quiver of the same scale
+            # the key sits above the first close-up, right of its title (inside it, the
+            # scene's structures above the still level, e.g. case B's blocks, cover it),
+            # on an empty quiver of the same scale
             q = axes[0, -1].quiver([np.nan], [np.nan], [0.0], [0.0], angles="xy",
                                    scale_units="x", scale=q.scale, width=0.002, color="k",
                                    alpha=0.6)
-            axes[0, -1].quiverkey(q, 0.22, 0.9, norm.vmax,
+            axes[0, -1].quiverkey(q, 0.45, 1.055, norm.vmax,
                                   f"{norm.vmax:.2g} m/s (arrow scale of every panel)",
                                   labelpos="E", coordinates="axes",
                                   fontproperties={"size": 7})
