@@ -320,8 +320,9 @@ RULES += (
     Rule("R-sph-ranks-features",
          ("sph.ranks",),
          lambda s: bool(_mpi_unsupported(s)),
-         "SPH on more than one MPI rank runs dummy walls and artificial viscosity in a closed "
-         "domain: set sph.ranks = 1 for the rest",
+         "SPH on more than one MPI rank runs dummy walls and artificial viscosity, without "
+         "periodic ends, in a flume long enough to cut between its buffers: set sph.ranks = 1 "
+         "for the rest",
          lambda s: "; ".join(_mpi_unsupported(s))),
     Rule("R-sph-ranks-transport",
          ("sph.ranks", "coupling.transport", "coupling.connect"),

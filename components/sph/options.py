@@ -85,8 +85,9 @@ class ParallelOptions(Options):
 
     ranks: int = option(
         1, "MPI ranks of the SPH service: above 1, `wavecouple run` starts it under the "
-        "venv's mpiexec -n ranks (slabs along x; dummy walls and artificial viscosity, no "
-        "open boundary or periodic ends; checkpoints restore on as many ranks); each rank "
+        "venv's mpiexec -n ranks (slabs along x, the inlet buffer on the first, the outlet "
+        "on the last; dummy walls and artificial viscosity, no periodic ends; checkpoints "
+        "restore on as many ranks); each rank "
         "runs NUMBA_NUM_THREADS numba threads", ge=1, le=4096)
 
 

@@ -99,7 +99,7 @@ BREAK = {
     "R-obstacles-in-sph": lambda d: d.update(
         obstacles=[{"polygon": [[-3.0, -0.5], [-2.0, -0.5], [-2.0, -0.3]]}]),
     "R-wave-below-breaking": lambda d: d["waves"].update(height=0.4),
-    "R-sph-ranks-features": lambda d: d["sph"].update(ranks=2),
+    "R-sph-ranks-features": lambda d: d["sph"].update(ranks=2, walls="usaw"),
     "R-sph-ranks-transport": lambda d: (d["sph"].update(ranks=2),
                                         d["coupling"].update(transport="inproc")),
     **_model_key_breakers(),
