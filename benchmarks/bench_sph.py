@@ -185,6 +185,7 @@ def profile(dr: float, threads: int, nsteps: int = 50) -> dict:
     import components.sph.scheme as sch
     from components.sph.params import params_from_scene
     from components.sph.solver import Solver
+    from components.sph.units import invoke
 
     numba.set_num_threads(threads)
     s = Solver(params_from_scene(dam_break_scene(dr)))
@@ -214,10 +215,7 @@ def profile(dr: float, threads: int, nsteps: int = 50) -> dict:
                 for r in sc.accumulators:
                     tm("zero", sch.zero_rows, n, s.store[r])
             for u, args in sc._bound[stage]:
-                if u.phase == "pair":
-                    tm(u.name, u.kernel, n, *pairs, *args)
-                else:
-                    tm(u.name, u.kernel, n, *args)
+                tm(u.name, invoke, u, n, pairs, args)
         tm("kicks", s.integ.kicks_correct, dt)
         tm("dt", lambda: setattr(s, "dt", s.integ.next_dt()))
         tm("guard", s.guard.check, s.store, s.t, s.step_count, s.dt)

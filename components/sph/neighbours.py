@@ -23,6 +23,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, prange
 
+from .bundles import Box, CellLists, Pairs
 from .kernel import SUPPORT
 
 NCHUNK = 8  # counting-sort chunks (>= threads); counts cost NCHUNK x cells x 4 B
@@ -30,6 +31,7 @@ NCHUNK = 8  # counting-sort chunks (>= threads); counts cost NCHUNK x cells x 4 
 
 @njit(cache=True, parallel=True, nogil=True)
 def bounding_box(n, x, z, scratch):
+    """The :data:`bundles.Box` of particles ``[0, n)``; ``scratch`` (4, NCHUNK) per chunk."""
     nch = NCHUNK
     lo_x = scratch[0]
     hi_x = scratch[1]
@@ -49,7 +51,7 @@ def bounding_box(n, x, z, scratch):
             if z[i] > hz:
                 hz = z[i]
         lo_x[c], hi_x[c], lo_z[c], hi_z[c] = lx, hx, lz, hz
-    return lo_x.min(), hi_x.max(), lo_z.min(), hi_z.max()
+    return Box(lo_x.min(), hi_x.max(), lo_z.min(), hi_z.max())
 
 
 @njit(cache=True, parallel=True, nogil=True)
@@ -97,12 +99,19 @@ def gather_sorted(n, x, z, order, xs, zs):
 
 
 @njit(cache=True, parallel=True, nogil=True)
-def count_pairs(n, x, z, rc2, ncx, ncz, cell, cell_start, order, xs, zs, nnb, mask):
+def count_pairs(n, x, z, rc2, cells, nnb, mask):
     """Neighbour counts; bit b of mask[i] marks whether the b-th candidate is a neighbour.
 
+    ``cells`` is a :data:`bundles.CellLists` (ncx, ncz, cell, cell_start, order, xs, zs).
     The 3 cells of a row (cx-1 .. cx+1) are consecutive in cell order: one range per row.
     Candidates beyond the 128 mask bits are re-tested by distance in ``fill_pairs``.
     """
+    ncx = cells.ncx
+    ncz = cells.ncz
+    cell = cells.cell
+    cell_start = cells.cell_start
+    xs = cells.xs
+    zs = cells.zs
     for i in prange(n):
         k = cell[i]
         cx = k % ncx
@@ -143,8 +152,21 @@ def exclusive_scan(n, nnb, start):
 
 
 @njit(cache=True, parallel=True, nogil=True)
-def fill_pairs(n, x, z, h, rc2, ncx, ncz, cell, cell_start, order, xs, zs, mask, start, nbr_j,
-               wij, fij):
+def fill_pairs(n, x, z, h, rc2, cells, mask, out):
+    """The pair arrays ``out`` (a :data:`bundles.Pairs`: nbr_start from ``exclusive_scan``,
+    nbr_j, wij, fij filled) of the candidates ``count_pairs`` marked in ``mask``; ``cells``
+    a :data:`bundles.CellLists`."""
+    ncx = cells.ncx
+    ncz = cells.ncz
+    cell = cells.cell
+    cell_start = cells.cell_start
+    order = cells.order
+    xs = cells.xs
+    zs = cells.zs
+    start = out.nbr_start
+    nbr_j = out.nbr_j
+    wij = out.wij
+    fij = out.fij
     inv_h = 1.0 / h
     cw = 7.0 / (4.0 * np.pi * h * h)        # Wendland C2 (kernel.py), constants hoisted
     cf = -35.0 / (4.0 * np.pi * h * h * h * h)
@@ -248,8 +270,9 @@ class NeighbourSearch:
         """Cell lists and pair arrays for particles ``[0, n)``."""
         self.sort(n, x, z)
         gather_sorted(n, x, z, self.order, self.xs, self.zs)
-        count_pairs(n, x, z, self.rc2, self.ncx, self.ncz, self.cell, self.cell_start,
-                    self.order, self.xs, self.zs, self.nnb, self.mask)
+        cells = CellLists(self.ncx, self.ncz, self.cell, self.cell_start, self.order, self.xs,
+                          self.zs)
+        count_pairs(n, x, z, self.rc2, cells, self.nnb, self.mask)
         nnz = exclusive_scan(n, self.nnb, self.nbr_start)
         if nnz > self.nnz_cap:
             self.nnz_cap = int(nnz * 1.2) + 64
@@ -258,13 +281,11 @@ class NeighbourSearch:
             self.fij = np.zeros(self.nnz_cap)
             self.version += 1
         self.nnz = nnz
-        fill_pairs(n, x, z, self.h, self.rc2, self.ncx, self.ncz, self.cell, self.cell_start,
-                   self.order, self.xs, self.zs, self.mask, self.nbr_start, self.nbr_j, self.wij,
-                   self.fij)
+        fill_pairs(n, x, z, self.h, self.rc2, cells, self.mask, self.pairs())
 
-    def pairs(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """(nbr_start, nbr_j, wij, fij): the arguments every pair unit takes first."""
-        return self.nbr_start, self.nbr_j, self.wij, self.fij
+    def pairs(self) -> Pairs:
+        """The :data:`bundles.Pairs` (nbr_start, nbr_j, wij, fij) every pair unit takes."""
+        return Pairs(self.nbr_start, self.nbr_j, self.wij, self.fij)
 
     def arrays(self) -> dict[str, np.ndarray]:
         """Grid arrays for units that query points (``grid`` = x0, z0, cs, ncx, ncz)."""

@@ -28,7 +28,7 @@ from . import dummy_walls, eos
 from .continuity import CONTINUITY, DELTA_SPH
 from .fused import FUSED
 from .momentum import BODY_FORCE, PRESSURE
-from .units import STAGES, Model, Unit, bind_args
+from .units import STAGES, Model, Unit, bind_args, invoke
 from .viscosity import ART_VISC, LAMINAR
 
 CORE: dict[str, tuple[Unit, ...]] = {
@@ -187,9 +187,6 @@ class Scheme:
                 for r in self.accumulators:
                     zero_rows(n, self.store[r])
             for u, args in self._bound[s]:
-                if u.phase == "pair":
-                    u.kernel(n, *pairs, *args)
-                else:
-                    u.kernel(n, *args)
+                invoke(u, n, pairs, args)
             if self.halo is not None and s != "post":
                 self.halo.sync(self.store)

@@ -52,6 +52,15 @@ Phases and kernel signatures (positional, in this order)
     (``Scheme.params``: ``rho0 c0 B xi h dr g gx gz alpha nu delta cs ...``; a unit may add
     derived constants through its module's ``derive(params) -> dict`` hook, below).
 
+Bundled kernels
+    A kernel with many arguments takes *bundles* instead (``bundles.py``: named tuples of
+    arrays and scalars, numba tuples): ``Unit(..., bundles=(ViscousArrays, ArtViscConsts))``
+    with the bundles' members exactly the unit's ``reads + writes + params`` (checked);
+    an entry may also be one declared name, passed alone. The scheme fills each bundle by
+    member name and calls ``kernel(n, *bundles)`` (particle) or ``kernel(n, pairs,
+    *bundles)`` (pair; ``pairs`` the ``bundles.Pairs`` of the step). ``reads``/``writes``
+    stay the declaration the MPI halo and the field allocation use.
+
 Stages of one step (scheme order; the integrator in ``integrator.py`` drives them)
     1. neighbours: cell lists + pair arrays (core, not a unit);
     2. ``"state"``   particle units: EOS ``p(rho)`` for fluid/buffer;
@@ -91,6 +100,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .bundles import Pairs
+
 PHASES = ("particle", "pair")
 STAGES = ("state", "walls", "forces", "post")
 
@@ -108,6 +119,7 @@ class Unit:
     fields: tuple[tuple[str, float], ...] = ()
     integrates: tuple[tuple[str, str], ...] = ()
     doc: str = ""
+    bundles: tuple = ()
 
     def __post_init__(self) -> None:
         if self.phase not in PHASES:
@@ -116,6 +128,11 @@ class Unit:
         if both:
             raise ValueError(f"unit {self.name!r}: {sorted(both)} in both reads and writes "
                              "(list a modified field in writes only)")
+        if self.bundles:
+            names = [m for b in self.bundles for m in _members(b)]
+            if sorted(names) != sorted(self.signature()):
+                raise ValueError(f"unit {self.name!r}: the bundle members {sorted(names)} "
+                                 f"are not reads + writes + params {sorted(self.signature())}")
 
     def signature(self) -> tuple[str, ...]:
         """Argument names after ``n`` (and after the pair arrays for pair units)."""
@@ -138,28 +155,47 @@ class Model:
             raise ValueError(f"model {self.name!r}: unknown stages {sorted(bad)}; use {STAGES}")
 
 
+def _members(b) -> tuple[str, ...]:
+    """The declared names a bundle entry takes: a named tuple's fields, or one name."""
+    return (b,) if isinstance(b, str) else tuple(b._fields)
+
+
 def bind_args(unit: Unit, arrays: Mapping[str, np.ndarray],
               params: Mapping[str, float]) -> tuple:
-    """The positional arguments of ``unit`` after ``n`` (and the pair arrays)."""
-    out = []
+    """The positional arguments of ``unit`` after ``n`` (and the pair arrays): one per
+    declared name, or, for a unit with ``bundles``, one per bundle (filled by name)."""
+    values = {}
     for name in unit.reads + unit.writes:
         if name not in arrays:
             raise KeyError(f"unit {unit.name!r} needs array {name!r}, which nobody provides")
-        out.append(arrays[name])
+        values[name] = arrays[name]
     for name in unit.params:
         if name not in params:
             raise KeyError(f"unit {unit.name!r} needs parameter {name!r}, which is not set")
-        out.append(params[name])
-    return tuple(out)
+        values[name] = params[name]
+    if not unit.bundles:
+        return tuple(values[name] for name in unit.signature())
+    return tuple(values[b] if isinstance(b, str) else b(*(values[m] for m in b._fields))
+                 for b in unit.bundles)
+
+
+def invoke(unit: Unit, n: int, pairs: tuple, args: tuple) -> None:
+    """Run a bound unit: ``pairs`` is the :data:`bundles.Pairs` of the current step, passed
+    whole to a bundled pair unit and unpacked for one taking the arrays one by one."""
+    if unit.phase != "pair":
+        unit.kernel(n, *args)
+    elif unit.bundles:
+        unit.kernel(n, pairs, *args)
+    else:
+        unit.kernel(n, *pairs, *args)
 
 
 def call_unit(unit: Unit, n: int, arrays: Mapping[str, np.ndarray],
               params: Mapping[str, float], pairs: tuple | None = None) -> None:
     """Call one unit on ``arrays`` (for tests and one-off use; the scheme pre-binds)."""
     args = bind_args(unit, arrays, params)
-    if unit.phase == "pair":
-        if pairs is None:
-            raise ValueError(f"pair unit {unit.name!r} needs the pair arrays")
-        unit.kernel(n, *pairs, *args)
-    else:
-        unit.kernel(n, *args)
+    if unit.phase == "pair" and pairs is None:
+        raise ValueError(f"pair unit {unit.name!r} needs the pair arrays")
+    if unit.phase == "pair" and unit.bundles and not isinstance(pairs, Pairs):
+        pairs = Pairs(*pairs)
+    invoke(unit, n, pairs, args)
