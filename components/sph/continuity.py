@@ -19,12 +19,17 @@ the local form above removes it.
 
 (-F_ij >= 0 is the kernel factor with grad_i W = F_ij x_ij, so psi_ij . grad W of the
 original paper reduces to this.) Gravity is taken as |g| along -z.
+
+``delta_sph`` arguments (``bundles.py``): ``pairs`` the pair arrays; ``a`` a
+``DeltaArrays`` (kind z m rho read, drho added to); ``c`` a ``DeltaConsts`` (delta h c0
+rho0 B xi g delta_hydro).
 """
 
 from __future__ import annotations
 
 from numba import njit, prange
 
+from .bundles import DeltaArrays, DeltaConsts
 from .units import Unit
 
 
@@ -42,8 +47,23 @@ def continuity(n, nbr_start, nbr_j, wij, fij, kind, x, z, u, w, m, rho, drho):
 
 
 @njit(cache=True, parallel=True, nogil=True)
-def delta_sph(n, nbr_start, nbr_j, wij, fij, kind, z, m, rho, drho, delta, h, c0, rho0, B,
-              xi, g, delta_hydro):
+def delta_sph(n, pairs, a, c):
+    nbr_start = pairs.nbr_start
+    nbr_j = pairs.nbr_j
+    fij = pairs.fij
+    kind = a.kind
+    z = a.z
+    m = a.m
+    rho = a.rho
+    drho = a.drho
+    delta = c.delta
+    h = c.h
+    c0 = c.c0
+    rho0 = c.rho0
+    B = c.B
+    xi = c.xi
+    g = c.g
+    delta_hydro = c.delta_hydro
     coef = delta * h * c0
     c1 = 1.0 / xi
     c2 = 0.5 * c1 * (c1 - 1.0)
@@ -69,4 +89,4 @@ CONTINUITY = Unit("continuity", continuity, phase="pair",
 DELTA_SPH = Unit("delta_sph", delta_sph, phase="pair", reads=("kind", "z", "m", "rho"),
                  writes=("drho",),
                  params=("delta", "h", "c0", "rho0", "B", "xi", "g", "delta_hydro"),
-                 doc=__doc__)
+                 bundles=(DeltaArrays, DeltaConsts), doc=__doc__)

@@ -6,18 +6,49 @@ once; the scheme substitutes it (table ``scheme.FUSIONS``) when the forces stage
 exactly those core units. The unfused units remain the reference: tests check that the
 fused loop reproduces their sum to rounding. Measured gain: see docs/results/sph.md.
 ``alpha`` or ``nu`` of the unused viscosity is 0 (the scheme binds fused_alpha, fused_nu).
+
+Kernel arguments (``bundles.py``): ``pairs`` the pair arrays; ``a`` a ``ForceArrays`` (kind
+x z u w ut wt m rho p read, drho au aw added to); ``d`` a ``DeltaConsts`` (delta h c0
+rho0 B xi g delta_hydro: delta-SPH, ``delta`` = 0 off); ``v`` a ``FusedVisc``
+(fused_alpha, fused_nu: artificial and laminar viscosity, 0 off).
 """
 
 from __future__ import annotations
 
 from numba import njit, prange
 
+from .bundles import DeltaConsts, ForceArrays, FusedVisc
 from .units import Unit
 
 
 @njit(cache=True, parallel=True, nogil=True)
-def wcsph_forces(n, nbr_start, nbr_j, wij, fij, kind, x, z, u, w, ut, wt, m, rho, p,
-                 drho, au, aw, delta, h, c0, rho0, B, xi, g, delta_hydro, alpha, nu):
+def wcsph_forces(n, pairs, a, d, v):
+    nbr_start = pairs.nbr_start
+    nbr_j = pairs.nbr_j
+    fij = pairs.fij
+    kind = a.kind
+    x = a.x
+    z = a.z
+    u = a.u
+    w = a.w
+    ut = a.ut
+    wt = a.wt
+    m = a.m
+    rho = a.rho
+    p = a.p
+    drho = a.drho
+    au = a.au
+    aw = a.aw
+    delta = d.delta
+    h = d.h
+    c0 = d.c0
+    rho0 = d.rho0
+    B = d.B
+    xi = d.xi
+    g = d.g
+    delta_hydro = d.delta_hydro
+    alpha = v.fused_alpha
+    nu = v.fused_nu
     coef = delta * h * c0
     eta2 = 0.01 * h * h
     c1 = 1.0 / xi
@@ -75,4 +106,4 @@ FUSED = Unit("wcsph_forces", wcsph_forces, phase="pair",
              reads=("kind", "x", "z", "u", "w", "ut", "wt", "m", "rho", "p"),
              writes=("drho", "au", "aw"),
              params=("delta", "h", "c0", "rho0", "B", "xi", "g", "delta_hydro", "fused_alpha",
-                     "fused_nu"), doc=__doc__)
+                     "fused_nu"), bundles=(ForceArrays, DeltaConsts, FusedVisc), doc=__doc__)

@@ -17,18 +17,39 @@ Laminar viscosity (Morris, Fox & Zhu 1997), mu = rho nu, nu = ``sph.nu``:
 Morris regularises 1/r^2 by r^2 + 0.01 h^2; with grad_i W = F_ij x_ij the ratio
 (x_ij . grad W) / r^2 is just F_ij, finite at r = 0, so no regularisation is needed — and
 keeping it would lower the viscosity by ~1-2 % (the nearest neighbours sit at r ~ 0.5-0.8 h).
+
+Kernel arguments (``bundles.py``): ``pairs`` the pair arrays; ``a`` a ``ViscousArrays``
+(kind x z u w ut wt m rho read, au aw added to); ``c`` an ``ArtViscConsts`` (alpha h c0)
+or a ``LaminarConsts`` (nu h).
 """
 
 from __future__ import annotations
 
 from numba import njit, prange
 
+from .bundles import ArtViscConsts, LaminarConsts, ViscousArrays
 from .units import Unit
 
 
 @njit(cache=True, parallel=True, nogil=True)
-def artificial_viscosity(n, nbr_start, nbr_j, wij, fij, kind, x, z, u, w, ut, wt, m, rho,
-                         au, aw, alpha, h, c0):
+def artificial_viscosity(n, pairs, a, c):
+    nbr_start = pairs.nbr_start
+    nbr_j = pairs.nbr_j
+    fij = pairs.fij
+    kind = a.kind
+    x = a.x
+    z = a.z
+    u = a.u
+    w = a.w
+    ut = a.ut
+    wt = a.wt
+    m = a.m
+    rho = a.rho
+    au = a.au
+    aw = a.aw
+    alpha = c.alpha
+    h = c.h
+    c0 = c.c0
     eta2 = 0.01 * h * h
     for i in prange(n):
         if kind[i] == 1:
@@ -57,8 +78,20 @@ def artificial_viscosity(n, nbr_start, nbr_j, wij, fij, kind, x, z, u, w, ut, wt
 
 
 @njit(cache=True, parallel=True, nogil=True)
-def laminar_viscosity(n, nbr_start, nbr_j, wij, fij, kind, x, z, u, w, ut, wt, m, rho,
-                      au, aw, nu, h):
+def laminar_viscosity(n, pairs, a, c):
+    nbr_start = pairs.nbr_start
+    nbr_j = pairs.nbr_j
+    fij = pairs.fij
+    kind = a.kind
+    u = a.u
+    w = a.w
+    ut = a.ut
+    wt = a.wt
+    m = a.m
+    rho = a.rho
+    au = a.au
+    aw = a.aw
+    nu = c.nu
     for i in prange(n):
         if kind[i] == 1:
             continue
@@ -82,6 +115,8 @@ def laminar_viscosity(n, nbr_start, nbr_j, wij, fij, kind, x, z, u, w, ut, wt, m
 
 _VREADS = ("kind", "x", "z", "u", "w", "ut", "wt", "m", "rho")
 ART_VISC = Unit("artificial_viscosity", artificial_viscosity, phase="pair", reads=_VREADS,
-                writes=("au", "aw"), params=("alpha", "h", "c0"), doc=__doc__)
+                writes=("au", "aw"), params=("alpha", "h", "c0"),
+                bundles=(ViscousArrays, ArtViscConsts), doc=__doc__)
 LAMINAR = Unit("laminar_viscosity", laminar_viscosity, phase="pair", reads=_VREADS,
-               writes=("au", "aw"), params=("nu", "h"), doc=__doc__)
+               writes=("au", "aw"), params=("nu", "h"), bundles=(ViscousArrays, LaminarConsts),
+               doc=__doc__)
