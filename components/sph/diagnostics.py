@@ -21,20 +21,20 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, prange
 
+from .bundles import CellGrid, PointFields
 from .eos import XI
 from .free_surface import highest_crossing
-from .point_sums import kernel_moments
+from .point_sums import point_moments
 
 
 @njit(cache=True, parallel=True, nogil=True)
-def interpolate_points(px, pz, grid, cell_start, order, kind, x, z, m, rho, f, include_walls,
-                       h, out_f, out_c):
+def interpolate_points(px, pz, cg, pf, f, include_walls, h, out_f, out_c):
     """Shepard ratio of ``f`` (out_f, NaN without neighbours) and the kernel sum out_c over
-    fluid and buffer particles, plus the walls when ``include_walls``."""
+    fluid and buffer particles, plus the walls when ``include_walls``; ``cg`` a
+    ``bundles.CellGrid``, ``pf`` a ``bundles.PointFields``."""
     for q in prange(px.size):
-        sw, _, _, _, _, _, sf, _, _, _, _, _, _ = kernel_moments(
-            px[q], pz[q], grid, cell_start, order, kind, x, z, m, rho, f, f, f, 0, 2,
-            include_walls, 0, h)
+        sw, _, _, _, _, _, sf, _, _, _, _, _, _ = point_moments(
+            px[q], pz[q], cg, pf, f, f, f, 0, 2, include_walls, 0, h)
         out_c[q] = sw
         out_f[q] = sf / sw if sw > 0.0 else np.nan
 
@@ -53,9 +53,9 @@ class Probe:
         of = np.empty(px.size)
         oc = np.empty(px.size)
         se = s.search
-        interpolate_points(px, pz, se.grid_params, se.cell_start, se.order, st.kind, st["x"],
-                           st["z"], st["m"], st["rho"], st[field], 1 if walls else 0, s.p.h,
-                           of, oc)
+        interpolate_points(px, pz, CellGrid(se.grid_params, se.cell_start, se.order),
+                           PointFields(st.kind, st["x"], st["z"], st["m"], st["rho"]),
+                           st[field], 1 if walls else 0, s.p.h, of, oc)
         return of, oc
 
     def values(self, px, pz, field: str, walls: bool = False) -> np.ndarray:

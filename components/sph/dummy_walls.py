@@ -34,6 +34,12 @@ particles is in ``geometry.py``; ``setup`` computes the mirror points ``xm zm`` 
 
 A short-range contact force (``wall_contact.py``, ``sph.wall_contact_range``) holds the
 particles the mirrored pressure cannot: films at a few pascals, particles in tension.
+
+``adami_walls`` arguments (``bundles.py``): ``pairs`` the pair arrays; ``a`` an
+``AdamiArrays`` (kind x z u w m, the mirror points xm zm read; p rho ut wt of the walls
+written); ``cg`` the ``CellGrid`` of the current cell lists (for the mirror-point MLS
+query); ``c`` a ``Hydro`` (gx gz rho0 B xi); ``noslip`` (1 no-slip, 0 free-slip) and the
+smoothing length ``h``.
 """
 
 from __future__ import annotations
@@ -41,9 +47,10 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, prange
 
+from .bundles import AdamiArrays, CellGrid, Hydro, PointFields
 from .eos import density_of
 from .geometry import nearest_on_segments
-from .point_sums import kernel_moments
+from .point_sums import point_moments
 from .units import Model, Unit
 from .wall_contact import CONTACT
 from .wall_contact import check as contact_check
@@ -51,14 +58,15 @@ from .wall_contact import derive as contact_derive
 
 
 @njit(cache=True, inline="always")
-def mirror_velocity(px, pz, grid, cell_start, order, kind, x, z, m, rho, u, w, h):
-    """First-order (linear MLS) interpolation of fluid (u, w) at (px, pz).
+def mirror_velocity(px, pz, cg, pf, u, w, h):
+    """First-order (linear MLS) interpolation of fluid (u, w) at (px, pz); ``cg`` a
+    ``CellGrid``, ``pf`` the ``PointFields`` of the particles.
 
     Returns (ok, u, w); falls back to the Shepard value when the 3 x 3 moment matrix is
     ill-conditioned (few fluid neighbours), ok = False without fluid at all.
     """
-    a00, a01, a02, a11, a12, a22, bu0, bu1, bu2, bw0, bw1, bw2, _ = kernel_moments(
-        px, pz, grid, cell_start, order, kind, x, z, m, rho, u, w, u, 0, 2, 0, 1, h)
+    a00, a01, a02, a11, a12, a22, bu0, bu1, bu2, bw0, bw1, bw2, _ = point_moments(
+        px, pz, cg, pf, u, w, u, 0, 2, 0, 1, h)
     if a00 <= 0.0:
         return False, 0.0, 0.0
     # cofactors of the symmetric 3x3 matrix; first row of the inverse
@@ -75,8 +83,28 @@ def mirror_velocity(px, pz, grid, cell_start, order, kind, x, z, m, rho, u, w, h
 
 
 @njit(cache=True, parallel=True, nogil=True)
-def adami_walls(n, nbr_start, nbr_j, wij, fij, kind, x, z, u, w, m, xm, zm, grid, cell_start,
-                cell_order, p, rho, ut, wt, gx, gz, rho0, B, xi, noslip, h):
+def adami_walls(n, pairs, a, cg, c, noslip, h):
+    nbr_start = pairs.nbr_start
+    nbr_j = pairs.nbr_j
+    wij = pairs.wij
+    kind = a.kind
+    x = a.x
+    z = a.z
+    u = a.u
+    w = a.w
+    m = a.m
+    xm = a.xm
+    zm = a.zm
+    p = a.p
+    rho = a.rho
+    ut = a.ut
+    wt = a.wt
+    gx = c.gx
+    gz = c.gz
+    rho0 = c.rho0
+    B = c.B
+    xi = c.xi
+    pf = PointFields(kind, x, z, m, rho)
     for i in prange(n):
         if kind[i] != 1:
             continue
@@ -106,8 +134,7 @@ def adami_walls(n, nbr_start, nbr_j, wij, fij, kind, x, z, u, w, m, xm, zm, grid
             uf = u[i]
             wf = w[i]
         if noslip != 0.0:
-            ok, mu, mv = mirror_velocity(xm[i], zm[i], grid, cell_start, cell_order, kind,
-                                         x, z, m, rho, u, w, h)
+            ok, mu, mv = mirror_velocity(xm[i], zm[i], cg, pf, u, w, h)
             if ok:
                 uf = mu
                 wf = mv
@@ -135,7 +162,8 @@ ADAMI = Unit("adami_walls", adami_walls, phase="pair",
                     "cell_order"),
              writes=("p", "rho", "ut", "wt"),
              params=("gx", "gz", "rho0", "B", "xi", "noslip", "h"),
-             fields=(("xm", 0.0), ("zm", 0.0)), doc=__doc__)
+             fields=(("xm", 0.0), ("zm", 0.0)),
+             bundles=(AdamiArrays, CellGrid, Hydro, "noslip", "h"), doc=__doc__)
 
 # the contact force (wall_contact.py) runs after the pair sums, so the fused force loop
 # (scheme.FUSIONS) still matches the core forces stage

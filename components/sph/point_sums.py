@@ -16,7 +16,12 @@ S; a linear moving-least-squares fit solves the 3 x 3 moment system
 The function is inlined into each kernel (``inline="always"``) and callers pass
 ``linear`` as a literal, so the branch folds away: a Shepard query costs about what the
 hand-written loop it replaced cost (timed before/after, docs/results/sph.md section
-"Shared point sums"). ``grid`` is ``NeighbourSearch.grid_params`` (x0, z0, cs, ncx, ncz).
+"Shared point sums").
+
+:func:`point_moments` arguments (``bundles.py``): ``cg`` a ``CellGrid`` (grid = the
+``NeighbourSearch.grid_params`` x0, z0, cs, ncx, ncz; cell_start; cell_order), ``pf`` a
+``PointFields`` (kind x z m rho of the particles); it returns a ``Moments``.
+:func:`kernel_moments` is the same sum with every array passed alone.
 """
 
 from __future__ import annotations
@@ -25,13 +30,22 @@ import math
 
 from numba import njit
 
+from .bundles import CellGrid, Moments, PointFields
 from .kernel import w_of_r
 
 
 @njit(cache=True, inline="always")
-def kernel_moments(px, pz, grid, cell_start, order, kind, x, z, m, rho, fa, fb, fc, kind_lo,
-                   kind_hi, walls, linear, h):
-    """(S, Sx, Sz, Sxx, Sxz, Szz, A0, Ax, Az, B0, Bx, Bz, C0) at (px, pz), see module doc."""
+def point_moments(px, pz, cg, pf, fa, fb, fc, kind_lo, kind_hi, walls, linear, h):
+    """Moments (S, Sx, Sz, Sxx, Sxz, Szz, A0, Ax, Az, B0, Bx, Bz, C0) at (px, pz), see the
+    module doc."""
+    grid = cg.grid
+    cell_start = cg.cell_start
+    order = cg.cell_order
+    kind = pf.kind
+    x = pf.x
+    z = pf.z
+    m = pf.m
+    rho = pf.rho
     x0, z0, cs, ncx, ncz = grid[0], grid[1], grid[2], int(grid[3]), int(grid[4])
     cx = int(math.floor((px - x0) / cs))
     cz = int(math.floor((pz - z0) / cs))
@@ -74,4 +88,14 @@ def kernel_moments(px, pz, grid, cell_start, order, kind, x, z, m, rho, fa, fb, 
                     az += wa * ez
                     bx += wb * ex
                     bz += wb * ez
-    return s0, sx, sz, sxx, sxz, szz, a0, ax, az, b0, bx, bz, c0
+    return Moments(s0, sx, sz, sxx, sxz, szz, a0, ax, az, b0, bx, bz, c0)
+
+
+@njit(cache=True, inline="always")
+def kernel_moments(px, pz, grid, cell_start, order, kind, x, z, m, rho, fa, fb, fc, kind_lo,
+                   kind_hi, walls, linear, h):
+    """:func:`point_moments` with the cell grid and particle arrays passed one by one (the
+    call form of ``open_boundary/kernels.py``)."""
+    return point_moments(px, pz, CellGrid(grid, cell_start, order),
+                         PointFields(kind, x, z, m, rho), fa, fb, fc, kind_lo, kind_hi, walls,
+                         linear, h)

@@ -1,5 +1,6 @@
-"""point_sums.kernel_moments (the cell-list loop behind Shepard/MLS point queries) against
-a brute-force sum over every particle with the Wendland C2 formula written out here."""
+"""point_sums.point_moments (the cell-list loop behind Shepard/MLS point queries) and its
+positional form kernel_moments against a brute-force sum over every particle with the
+Wendland C2 formula written out here."""
 
 from __future__ import annotations
 
@@ -8,8 +9,9 @@ import math
 import numpy as np
 import pytest
 
+from components.sph.bundles import CellGrid, PointFields
 from components.sph.neighbours import NeighbourSearch
-from components.sph.point_sums import kernel_moments
+from components.sph.point_sums import kernel_moments, point_moments
 
 
 def wendland(r: np.ndarray, h: float) -> np.ndarray:
@@ -32,8 +34,12 @@ def test_kernel_moments_match_brute_force(kind_lo: int, kind_hi: int, walls: int
     search = NeighbourSearch(h, capacity=n)
     search.build(n, x, z)
     for px, pz in ((0.31, 0.22), (0.0, 0.0), (-0.05, 0.1), (1.02, 0.49), (0.5, 0.7)):
-        got = kernel_moments(px, pz, search.grid_params, search.cell_start, search.order, kind,
-                             x, z, m, rho, fa, fb, fc, kind_lo, kind_hi, walls, linear, h)
+        got = point_moments(px, pz, CellGrid(search.grid_params, search.cell_start,
+                                             search.order), PointFields(kind, x, z, m, rho),
+                            fa, fb, fc, kind_lo, kind_hi, walls, linear, h)
+        flat = kernel_moments(px, pz, search.grid_params, search.cell_start, search.order,
+                              kind, x, z, m, rho, fa, fb, fc, kind_lo, kind_hi, walls, linear, h)
+        assert tuple(flat) == tuple(got)
         ex, ez = x - px, z - pz
         sel = (kind >= kind_lo) & (kind <= kind_hi) & ((kind != 1) | (walls != 0))
         vw = np.where(sel, wendland(np.hypot(ex, ez), h) * m / rho, 0.0)
