@@ -16,6 +16,11 @@ Kernels (numba, on plain arrays, parallel over particles):
   walls). Inside the core scheme the rate for fixed walls is computed by USAW_RENORM and
   gamma is integrated by the kick-drift-kick stepper like rho.
 
+Arguments (``components/sph/bundles.py``): ``sg`` a ``SegGrid`` (the segment cell list:
+grid = x0, z0, cs, ncx, ncz; cell start; segment indices), ``seg`` the ``Segments`` (end
+points, inward normals, lengths), ``out`` the ``SegPairs`` store filled by
+:func:`segment_pairs`.
+
 Units: lengths in m, gamma dimensionless, |grad gamma_as| in 1/m.
 """
 
@@ -45,15 +50,26 @@ def _cell_of(x, z, grid):
 
 
 @njit(cache=True, nogil=True, parallel=True)
-def segment_pairs(
-    n, kind, x, z, grid, cstart, csegs, sx0, sz0, sx1, sz1, snx, snz, slen,
-    pair_seg, pair_gw, pair_dist, pair_count, ggx, ggz, stats, h,
-):
+def segment_pairs(n, kind, x, z, sg, seg, out, ggx, ggz, stats, h):
     """Particle unit (``walls`` stage): for each non-wall particle the segments within
-    2h, with |grad gamma_as| (1/m) and the signed distance d_as (m) per pair, and the
-    total grad gamma_a = (ggx, ggz). Wall/vertex particles (kind 1) get no pairs.
+    2h, with |grad gamma_as| (1/m) and the signed distance d_as (m) per pair (into ``out``),
+    and the total grad gamma_a = (ggx, ggz). Wall/vertex particles (kind 1) get no pairs.
     ``stats[0]`` accumulates the number of particles whose list overflowed the K
     columns (their extra segments are dropped: a nonzero value is an error)."""
+    grid = sg.usaw_grid
+    cstart = sg.usaw_cstart
+    csegs = sg.usaw_csegs
+    sx0 = seg.usaw_sx0
+    sz0 = seg.usaw_sz0
+    sx1 = seg.usaw_sx1
+    sz1 = seg.usaw_sz1
+    snx = seg.usaw_snx
+    snz = seg.usaw_snz
+    slen = seg.usaw_slen
+    pair_seg = out.usaw_pair_seg
+    pair_gw = out.usaw_pair_gw
+    pair_dist = out.usaw_pair_dist
+    pair_count = out.usaw_pair_count
     if n > pair_seg.shape[0] or n > pair_count.shape[0]:
         raise ValueError("USAW pair arrays have fewer rows than particles (grow them first)")
     kmax = pair_seg.shape[1]
@@ -103,14 +119,22 @@ def segment_pairs(
 
 
 @njit(cache=True, nogil=True, parallel=True)
-def gamma_exact(
-    n, kind, x, z, grid, cstart, csegs, sx0, sz0, sx1, sz1, snx, snz, slen, sv0, sv1,
-    v_angle, gamma, h,
-):
+def gamma_exact(n, kind, x, z, sg, seg, sv0, sv1, v_angle, gamma, h):
     """Exact gamma_a = chi_a + sum_s g_as for the non-wall particles (fluid side assumed).
 
     chi_a is 1 inside the fluid, 1/2 on a segment interior, theta_v / 2 pi on a vertex
-    (within ON_WALL_TOL * h)."""
+    (within ON_WALL_TOL * h); ``sv0``, ``sv1`` the end vertices of each segment and
+    ``v_angle`` the fluid angle at each vertex."""
+    grid = sg.usaw_grid
+    cstart = sg.usaw_cstart
+    csegs = sg.usaw_csegs
+    sx0 = seg.usaw_sx0
+    sz0 = seg.usaw_sz0
+    sx1 = seg.usaw_sx1
+    sz1 = seg.usaw_sz1
+    snx = seg.usaw_snx
+    snz = seg.usaw_snz
+    slen = seg.usaw_slen
     inv_h = 1.0 / h
     two_h = 2.0 * h
     for a in prange(n):

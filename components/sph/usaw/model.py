@@ -45,6 +45,7 @@ from collections.abc import Mapping
 
 import numpy as np
 
+from components.sph.bundles import SegGrid, Segments
 from components.sph.options import USAW, plugin_defaults
 from components.sph.units import Model
 from components.sph.usaw.gamma import gamma_exact
@@ -145,9 +146,10 @@ def setup(store, geometry, params: Mapping[str, float]) -> dict[str, np.ndarray]
         "usaw_stats": np.zeros(4),
     }
     gamma = store.add_field("gamma", 1.0)
-    gamma_exact(store.n, store.kind, store["x"], store["z"], arrays["usaw_grid"],
-                grid.start, grid.segs, geom.x0, geom.z0, geom.x1, geom.z1, geom.nx, geom.nz,
-                geom.length, geom.v0, geom.v1, geom.v_angle, gamma, h)
+    gamma_exact(store.n, store.kind, store["x"], store["z"],
+                SegGrid(arrays["usaw_grid"], grid.start, grid.segs),
+                Segments(geom.x0, geom.z0, geom.x1, geom.z1, geom.nx, geom.nz, geom.length),
+                geom.v0, geom.v1, geom.v_angle, gamma, h)
     if "gamma_h" in store.f:
         store["gamma_h"][:] = gamma
     store.usaw_geometry = geom  # for outputs (walls.vtu) and diagnostics

@@ -49,6 +49,12 @@ Units, in the order the scheme runs them:
                 profile then has a zero discrete Laplacian at the wall (tested).
                 Active when params["usaw_laminar_wall"] = 1 (no-slip walls and no k-epsilon).
 
+Kernel arguments (``components/sph/bundles.py``): ``pairs`` the particle pair arrays;
+``a`` the unit's particle arrays (``VertexArrays``, ``RenormArrays``, ``VelAccel``); ``wp``
+a ``GammaPairs`` (gamma_a, the (particle, segment) pair store, segment normals); ``c`` a
+``Hydro`` (gx gz rho0 B xi); ``wd`` a ``WallDist`` (nu, dr, usaw_dmin); USAW_PAIRS takes
+the ``SegGrid``, ``Segments`` and ``SegPairs`` of ``gamma.segment_pairs``.
+
 Units: SI; lengths m, p Pa, rho kg/m3, accelerations m/s2.
 """
 
@@ -56,14 +62,41 @@ from __future__ import annotations
 
 from numba import njit, prange
 
+from components.sph.bundles import (
+    GammaPairs,
+    Hydro,
+    RenormArrays,
+    SegGrid,
+    Segments,
+    SegPairs,
+    VelAccel,
+    VertexArrays,
+    WallDist,
+)
 from components.sph.eos import density_of
 from components.sph.units import Unit
 from components.sph.usaw.gamma import segment_pairs
 
 
 @njit(cache=True, parallel=True, nogil=True)
-def vertex_state(n, nbr_start, nbr_j, wij, fij, kind, x, z, usaw_vseg_in, usaw_vseg_out,
-                 p, rho, usaw_seg_p, usaw_seg_rho, gx, gz, rho0, B, xi):
+def vertex_state(n, pairs, a, c):
+    nbr_start = pairs.nbr_start
+    nbr_j = pairs.nbr_j
+    wij = pairs.wij
+    kind = a.kind
+    x = a.x
+    z = a.z
+    usaw_vseg_in = a.usaw_vseg_in
+    usaw_vseg_out = a.usaw_vseg_out
+    p = a.p
+    rho = a.rho
+    usaw_seg_p = a.usaw_seg_p
+    usaw_seg_rho = a.usaw_seg_rho
+    gx = c.gx
+    gz = c.gz
+    rho0 = c.rho0
+    B = c.B
+    xi = c.xi
     for i in prange(n):
         if kind[i] != 1:
             continue
@@ -94,9 +127,28 @@ def vertex_state(n, nbr_start, nbr_j, wij, fij, kind, x, z, usaw_vseg_in, usaw_v
 
 
 @njit(cache=True, parallel=True, nogil=True)
-def renormalise(n, kind, u, w, rho, p, gamma, usaw_pair_seg, usaw_pair_gw, usaw_pair_dist,
-                usaw_pair_count, usaw_snx, usaw_snz, au, aw, drho, dgamma, usaw_cwall, gx, gz,
-                rho0, B, xi):
+def renormalise(n, a, wp, c, usaw_cwall):
+    kind = a.kind
+    u = a.u
+    w = a.w
+    rho = a.rho
+    p = a.p
+    au = a.au
+    aw = a.aw
+    drho = a.drho
+    dgamma = a.dgamma
+    gamma = wp.gamma
+    usaw_pair_seg = wp.usaw_pair_seg
+    usaw_pair_gw = wp.usaw_pair_gw
+    usaw_pair_dist = wp.usaw_pair_dist
+    usaw_pair_count = wp.usaw_pair_count
+    usaw_snx = wp.usaw_snx
+    usaw_snz = wp.usaw_snz
+    gx = c.gx
+    gz = c.gz
+    rho0 = c.rho0
+    B = c.B
+    xi = c.xi
     if n > usaw_pair_seg.shape[0]:
         raise ValueError("USAW pair arrays are smaller than the particle count: "
                          "re-run the USAW setup after the store grew")
@@ -130,9 +182,22 @@ def renormalise(n, kind, u, w, rho, p, gamma, usaw_pair_seg, usaw_pair_gw, usaw_
 
 
 @njit(cache=True, parallel=True, nogil=True)
-def noslip_wall(n, kind, u, w, gamma, usaw_pair_seg, usaw_pair_gw, usaw_pair_dist,
-                usaw_pair_count, usaw_snx, usaw_snz, au, aw, nu, dr, usaw_dmin,
-                usaw_laminar_wall):
+def noslip_wall(n, a, wp, wd, usaw_laminar_wall):
+    kind = a.kind
+    u = a.u
+    w = a.w
+    au = a.au
+    aw = a.aw
+    gamma = wp.gamma
+    usaw_pair_seg = wp.usaw_pair_seg
+    usaw_pair_gw = wp.usaw_pair_gw
+    usaw_pair_dist = wp.usaw_pair_dist
+    usaw_pair_count = wp.usaw_pair_count
+    usaw_snx = wp.usaw_snx
+    usaw_snz = wp.usaw_snz
+    nu = wd.nu
+    dr = wd.dr
+    usaw_dmin = wd.usaw_dmin
     if usaw_laminar_wall == 0.0:
         return
     dmin = usaw_dmin * dr
@@ -156,19 +221,20 @@ def noslip_wall(n, kind, u, w, gamma, usaw_pair_seg, usaw_pair_gw, usaw_pair_dis
         aw[a] -= fz / gamma[a]
 
 
-def pairs_unit(n, kind, x, z, grid, cstart, csegs, sx0, sz0, sx1, sz1, snx, snz, slen,
-               pair_seg, pair_gw, pair_dist, pair_count, ggx, ggz, stats, h):
-    """USAW_PAIRS kernel: grows the (rows, K) pair arrays *in place* when the store holds
-    more particles than they have rows (open-boundary inflow, periodic ghosts), so every
-    unit bound to them sees the new buffers, then calls the numba kernel."""
+def pairs_unit(n, kind, x, z, sg, seg, out, ggx, ggz, stats, h):
+    """USAW_PAIRS kernel: grows the (rows, K) pair arrays of ``out`` (a ``SegPairs``) *in
+    place* when the store holds more particles than they have rows (open-boundary inflow,
+    periodic ghosts), so every unit bound to them sees the new buffers, then calls the numba
+    kernel ``gamma.segment_pairs`` (``sg`` a ``SegGrid``, ``seg`` the ``Segments``)."""
+    pair_seg = out.usaw_pair_seg
+    pair_count = out.usaw_pair_count
     if n > pair_seg.shape[0] or n > pair_count.shape[0]:
         rows = max(n, 2 * pair_seg.shape[0])
-        for arr in (pair_seg, pair_gw, pair_dist):
+        for arr in (pair_seg, out.usaw_pair_gw, out.usaw_pair_dist):
             arr.resize((rows, arr.shape[1]), refcheck=False)
         pair_count.resize(rows, refcheck=False)
         stats[1] += 1.0  # number of growths
-    return segment_pairs(n, kind, x, z, grid, cstart, csegs, sx0, sz0, sx1, sz1, snx, snz,
-                         slen, pair_seg, pair_gw, pair_dist, pair_count, ggx, ggz, stats, h)
+    return segment_pairs(n, kind, x, z, sg, seg, out, ggx, ggz, stats, h)
 
 
 _SEG = ("usaw_sx0", "usaw_sz0", "usaw_sx1", "usaw_sz1", "usaw_snx", "usaw_snz", "usaw_slen")
@@ -180,24 +246,27 @@ USAW_PAIRS = Unit(
     writes=(*_PAIRS, "ggx", "ggz", "usaw_stats"), params=("h",),
     fields=(("gamma", 1.0), ("ggx", 0.0), ("ggz", 0.0), ("usaw_vseg_in", -1.0),
             ("usaw_vseg_out", -1.0)),
+    bundles=("kind", "x", "z", SegGrid, Segments, SegPairs, "ggx", "ggz", "usaw_stats", "h"),
     doc=__doc__,
 )
 USAW_VERTEX = Unit(
     "usaw_vertex_state", vertex_state, phase="pair",
     reads=("kind", "x", "z", "usaw_vseg_in", "usaw_vseg_out"),
     writes=("p", "rho", "usaw_seg_p", "usaw_seg_rho"), params=("gx", "gz", "rho0", "B", "xi"),
-    doc=__doc__,
+    bundles=(VertexArrays, Hydro), doc=__doc__,
 )
 USAW_RENORM = Unit(
     "usaw_renormalise", renormalise, phase="particle",
     reads=("kind", "u", "w", "rho", "p", "gamma", "usaw_pair_seg", "usaw_pair_gw",
            "usaw_pair_dist", "usaw_pair_count", "usaw_snx", "usaw_snz"),
     writes=("au", "aw", "drho", "dgamma"), params=("usaw_cwall", "gx", "gz", "rho0", "B", "xi"),
-    integrates=(("gamma", "dgamma"),), doc=__doc__,
+    integrates=(("gamma", "dgamma"),), bundles=(RenormArrays, GammaPairs, Hydro, "usaw_cwall"),
+    doc=__doc__,
 )
 USAW_NOSLIP = Unit(
     "usaw_noslip_wall", noslip_wall, phase="particle",
     reads=("kind", "u", "w", "gamma", *_PAIRS, "usaw_snx", "usaw_snz"),
-    writes=("au", "aw"), params=("nu", "dr", "usaw_dmin", "usaw_laminar_wall"), doc=__doc__,
+    writes=("au", "aw"), params=("nu", "dr", "usaw_dmin", "usaw_laminar_wall"),
+    bundles=(VelAccel, GammaPairs, WallDist, "usaw_laminar_wall"), doc=__doc__,
 )
 

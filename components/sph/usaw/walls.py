@@ -15,6 +15,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
+from components.sph.bundles import SegGrid, Segments, SegPairs
 from components.sph.usaw.gamma import (
     WallPairs,
     gamma_exact,
@@ -44,19 +45,19 @@ class UsawWalls:
         self._kind = np.zeros(capacity, dtype=np.int32)  # all fluid for direct use
 
     # argument tuples for the kernels ------------------------------------------------
-    def _grid_args(self) -> tuple:
-        return (self.grid_array, self.grid.start, self.grid.segs)
+    def _grid_args(self) -> SegGrid:
+        return SegGrid(self.grid_array, self.grid.start, self.grid.segs)
 
-    def _seg_args(self) -> tuple:
+    def _seg_args(self) -> Segments:
         s = self.geom
-        return (s.x0, s.z0, s.x1, s.z1, s.nx, s.nz, s.length)
+        return Segments(s.x0, s.z0, s.x1, s.z1, s.nx, s.nz, s.length)
 
     def update_pairs(self, x: FArray, z: FArray, n: int) -> None:
         """Rebuild the (particle, segment) pairs and grad gamma_a at positions x, z."""
         p = self.pairs
         over = segment_pairs(
-            n, self._kind, x, z, *self._grid_args(), *self._seg_args(),
-            p.seg, p.gw, p.dist, p.count, p.ggx, p.ggz, p.stats, self.h,
+            n, self._kind, x, z, self._grid_args(), self._seg_args(),
+            SegPairs(p.seg, p.gw, p.dist, p.count), p.ggx, p.ggz, p.stats, self.h,
         )
         if over:
             self.overflow_events += 1
@@ -69,7 +70,7 @@ class UsawWalls:
         """Exact initial gamma_a (closed form)."""
         s = self.geom
         gamma_exact(
-            n, self._kind, x, z, *self._grid_args(), *self._seg_args(), s.v0, s.v1,
+            n, self._kind, x, z, self._grid_args(), self._seg_args(), s.v0, s.v1,
             s.v_angle, gamma, self.h,
         )
 
