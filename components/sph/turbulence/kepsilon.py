@@ -32,6 +32,14 @@ k/eps in s) — a nonzero count means the run was not resolved; nothing is hidde
 
 Requires ``sph.walls = "usaw"`` (its segment pair arrays), as GPUSPH allows k-epsilon
 only with SA boundaries. SI units throughout; k in m2/s2, eps in m2/s3, nu_t in m2/s.
+
+Kernel arguments of the pair units (``components/sph/bundles.py``): ``pairs`` the
+particle pair arrays; ``a`` a ``KepsArrays`` (kind x z u w m rho k eps nu_t read; dk deps
+added to, keps_P keps_ustar set) or a ``KepsViscArrays`` (kind x z u w m rho nu_t read;
+au aw added to); ``wp`` a ``GammaPairs`` (gamma_a, the USAW pair store, segment normals);
+``wd`` a ``WallDist`` (nu, dr, usaw_dmin: distances floored at usaw_dmin dr); ``kc`` the
+``KepsConsts`` (c_eps1 c_eps2 sigma_k sigma_eps); ``law`` the ``WallLaw`` (kappa keps_B
+keps_ks keps_B_rough); ``keps_wall_shear`` the weight of the wall-law shear.
 """
 
 from __future__ import annotations
@@ -41,6 +49,14 @@ from collections.abc import Mapping
 import numpy as np
 from numba import njit, prange
 
+from components.sph.bundles import (
+    GammaPairs,
+    KepsArrays,
+    KepsConsts,
+    KepsViscArrays,
+    WallDist,
+    WallLaw,
+)
 from components.sph.options import KEPS, plugin_defaults
 from components.sph.turbulence.wall_function import (
     B_ROUGH,
@@ -84,10 +100,42 @@ def _wall_pair(ua, wa, nx, nz, d, nu, kappa, b, ks, br):
 
 
 @njit(cache=True, parallel=True, nogil=True)
-def keps_rates(n, nbr_start, nbr_j, wij, fij, kind, x, z, u, w, m, rho, k, eps, nu_t, gamma,
-               usaw_pair_seg, usaw_pair_gw, usaw_pair_dist, usaw_pair_count, usaw_snx,
-               usaw_snz, dk, deps, keps_P, keps_ustar, nu, dr, usaw_dmin, c_eps1, c_eps2,
-               sigma_k, sigma_eps, kappa, keps_B, keps_ks, keps_B_rough):
+def keps_rates(n, pairs, a, wp, wd, kc, law):
+    nbr_start = pairs.nbr_start
+    nbr_j = pairs.nbr_j
+    fij = pairs.fij
+    kind = a.kind
+    x = a.x
+    z = a.z
+    u = a.u
+    w = a.w
+    m = a.m
+    rho = a.rho
+    k = a.k
+    eps = a.eps
+    nu_t = a.nu_t
+    dk = a.dk
+    deps = a.deps
+    keps_P = a.keps_P
+    keps_ustar = a.keps_ustar
+    gamma = wp.gamma
+    usaw_pair_seg = wp.usaw_pair_seg
+    usaw_pair_gw = wp.usaw_pair_gw
+    usaw_pair_dist = wp.usaw_pair_dist
+    usaw_pair_count = wp.usaw_pair_count
+    usaw_snx = wp.usaw_snx
+    usaw_snz = wp.usaw_snz
+    nu = wd.nu
+    dr = wd.dr
+    usaw_dmin = wd.usaw_dmin
+    c_eps1 = kc.c_eps1
+    c_eps2 = kc.c_eps2
+    sigma_k = kc.sigma_k
+    sigma_eps = kc.sigma_eps
+    kappa = law.kappa
+    keps_B = law.keps_B
+    keps_ks = law.keps_ks
+    keps_B_rough = law.keps_B_rough
     dmin = usaw_dmin * dr
     for a in prange(n):
         if kind[a] == 1:
@@ -158,10 +206,32 @@ def keps_rates(n, nbr_start, nbr_j, wij, fij, kind, x, z, u, w, m, rho, k, eps, 
 
 
 @njit(cache=True, parallel=True, nogil=True)
-def keps_viscous(n, nbr_start, nbr_j, wij, fij, kind, x, z, u, w, m, rho, nu_t, gamma,
-                 usaw_pair_seg, usaw_pair_gw, usaw_pair_dist, usaw_pair_count, usaw_snx,
-                 usaw_snz, au, aw, nu, dr, usaw_dmin, kappa, keps_B, keps_ks, keps_B_rough,
-                 keps_wall_shear):
+def keps_viscous(n, pairs, a, wp, wd, law, keps_wall_shear):
+    nbr_start = pairs.nbr_start
+    nbr_j = pairs.nbr_j
+    fij = pairs.fij
+    kind = a.kind
+    u = a.u
+    w = a.w
+    m = a.m
+    rho = a.rho
+    nu_t = a.nu_t
+    au = a.au
+    aw = a.aw
+    gamma = wp.gamma
+    usaw_pair_seg = wp.usaw_pair_seg
+    usaw_pair_gw = wp.usaw_pair_gw
+    usaw_pair_dist = wp.usaw_pair_dist
+    usaw_pair_count = wp.usaw_pair_count
+    usaw_snx = wp.usaw_snx
+    usaw_snz = wp.usaw_snz
+    nu = wd.nu
+    dr = wd.dr
+    usaw_dmin = wd.usaw_dmin
+    kappa = law.kappa
+    keps_B = law.keps_B
+    keps_ks = law.keps_ks
+    keps_B_rough = law.keps_B_rough
     dmin = usaw_dmin * dr
     for a in prange(n):
         if kind[a] == 1:
@@ -229,11 +299,14 @@ KEPS_RATES = Unit("keps_rates", keps_rates, phase="pair",
                   writes=("dk", "deps", "keps_P", "keps_ustar"),
                   params=("nu", "dr", "usaw_dmin", "c_eps1", "c_eps2", "sigma_k", "sigma_eps",
                           *_WALL_LAW),
-                  integrates=(("k", "dk"), ("eps", "deps")), doc=__doc__)
+                  integrates=(("k", "dk"), ("eps", "deps")),
+                  bundles=(KepsArrays, GammaPairs, WallDist, KepsConsts, WallLaw), doc=__doc__)
 KEPS_VISC = Unit("keps_viscous", keps_viscous, phase="pair",
                  reads=("kind", "x", "z", "u", "w", "m", "rho", "nu_t", *_PAIRS),
                  writes=("au", "aw"), params=("nu", "dr", "usaw_dmin", *_WALL_LAW,
-                                              "keps_wall_shear"), doc=__doc__)
+                                              "keps_wall_shear"),
+                 bundles=(KepsViscArrays, GammaPairs, WallDist, WallLaw, "keps_wall_shear"),
+                 doc=__doc__)
 KEPS_CLIP = Unit("keps_clip", keps_clip, phase="particle",
                  reads=("kind",), writes=("k", "eps", "k_h", "eps_h", "keps_stats"),
                  params=("keps_k_min", "keps_eps_min"), doc=__doc__)
