@@ -14,7 +14,9 @@ import argparse
 import json
 import math
 import time
+from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -22,8 +24,8 @@ from components.data import data_file
 from components.linear_waves import frequency
 from components.sph.diagnostics import Probe
 from components.sph.params import params_from_scene
-from components.sph.scenes import dam_break_scene, tank_scene
 from components.sph.solver import Solver
+from validation.sph.scenes import dam_break_scene, poiseuille_scene, tank_scene
 
 
 def measured_front(name: str) -> np.ndarray:
@@ -56,11 +58,14 @@ def hydrostatic(n_depth: int = 50, t_end: float = 2.0, H: float = 0.5) -> dict:
             "mass_error_rel": s.fluid_mass() / s.mass0 - 1.0}
 
 
-def dam_break(n_width: int = 50, T_end: float = 3.0, L: float = 1.0) -> dict:
-    s = Solver(params_from_scene(dam_break_scene(L, n_width)))
+def surge_front(s: Solver, T_end: float, L: float = 1.0,
+                each: Callable[[float, Any, np.ndarray], None] | None = None
+                ) -> tuple[np.ndarray, np.ndarray]:
+    """A dam break's surge front Z = x_front / L (x_front = the last fluid centre + dr/2)
+    every 0.05 in T = t sqrt(2 g / L) up to T_end, from (T, Z) = (0, 1), as the arrays
+    T, Z; ``each(T, store, fluid)`` sees the store and its owned fluid rows at each sample."""
     k = math.sqrt(2 * 9.81 / L)
     Ts, Zs = [0.0], [1.0]
-    snaps = {}
     for T in np.arange(0.05, T_end + 1e-9, 0.05):
         s.advance(float(T / k))
         st = s.store
@@ -68,16 +73,32 @@ def dam_break(n_width: int = 50, T_end: float = 3.0, L: float = 1.0) -> dict:
         fl = st.kind[:n] == 0
         Ts.append(float(T))
         Zs.append(float((st["x"][:n][fl].max() + 0.5 * s.p.dr) / L))
+        if each is not None:
+            each(float(T), st, fl)
+    return np.array(Ts), np.array(Zs)
+
+
+def dam_break(n_width: int = 50, T_end: float = 3.0, L: float = 1.0) -> dict:
+    s = Solver(params_from_scene(dam_break_scene(L, n_width)))
+    snaps = {}
+
+    def snapshot(T: float, st, fl: np.ndarray) -> None:
+        n = st.n_owned
         for Tsnap in (1.0, 2.0, 3.0):
             if abs(T - Tsnap) < 1e-6:
                 snaps[Tsnap] = (st["x"][:n][fl].copy(), st["z"][:n][fl].copy(),
                                 st["p"][:n][fl].copy())
-    fit = fit_shift(np.array(Ts), np.array(Zs))
-    return {"n_width": n_width, "steps": s.step_count, "T": Ts, "Z": Zs, **fit,
-            "snaps": snaps}
+
+    Ts, Zs = surge_front(s, T_end, L, snapshot)
+    fit = fit_shift(Ts, Zs)
+    return {"n_width": n_width, "steps": s.step_count, "T": Ts.tolist(), "Z": Zs.tolist(),
+            **fit, "snaps": snaps}
 
 
 def fit_shift(Ts: np.ndarray, Zs: np.ndarray) -> dict:
+    """The surge front against Martin & Moyce over T <= 2.3: the gate-opening delay
+    0 <= dT <= 0.3 that fits best, its mean relative error, and the mean relative lead of
+    the unshifted front (>= 0: it does not lag the data)."""
     mm = measured_front("martin_moyce_1952")
     sel = mm[:, 0] <= 2.3
     Te, Ze = mm[sel, 0], mm[sel, 1]
@@ -144,20 +165,8 @@ def standing_wave(n_depth: int = 12, h_over_dr: float | None = None, periods: fl
             "t": t.tolist(), "y": (y / a_g).tolist()}
 
 
-def poiseuille_scene(n: int, h_over_dr: float, H=1e-3, nu=1e-6, F=1e-4) -> dict:
-    dr = H / n
-    Lx, ext = 10 * dr, 10 * dr
-    umax = F * H * H / (8 * nu)
-    return {"scene": {"g": 0.0}, "bathymetry": {"points": [[-1.0, 0.0], [1.0, 0.0]]},
-            "obstacles": [{"polygon": [[-ext, H], [Lx + ext, H], [Lx + ext, H + ext],
-                                       [-ext, H + ext]]}],
-            "sph": {"x0": 0.0, "x1": Lx, "dr": dr, "c0": 100 * umax, "z1": 2 * H,
-                    "left": "periodic", "right": "periodic", "walls": "dummy",
-                    "viscosity": "laminar", "nu": nu, "body_force": [F, 0.0],
-                    "h_over_dr": h_over_dr, "fluid": [{"box": [0.0, 0.0, Lx, H]}]}}
-
-
 def poiseuille_analytic(z, t, H=1e-3, nu=1e-6, F=1e-4, nterm=60):
+    """Morris et al. (1997) series for the start-up of body-force Poiseuille flow."""
     u = F / (2 * nu) * z * (H - z)
     for m in range(nterm):
         k = 2 * m + 1

@@ -22,8 +22,8 @@ from mpi4py import MPI
 from components.sph.mpi.probe import MPIProbe
 from components.sph.mpi.solver import MPISolver
 from components.sph.params import params_from_scene
-from components.sph.scenes import dam_break_scene, tank_scene
 from components.sph.solver import Solver
+from validation.sph.scenes import dam_break_scene, tank_scene
 
 
 def _front(s: MPISolver) -> float:

@@ -21,7 +21,7 @@ import pytest
 from components.sph.mpi.launch import cannot_start
 from components.sph.mpi.support import unsupported
 from components.sph.params import params_from_scene
-from components.sph.scenes import dam_break_scene
+from validation.sph.scenes import dam_break_scene
 
 ROOT = Path(__file__).resolve().parents[3]
 MPIEXEC = Path(sys.executable).parent / "mpiexec"

@@ -19,9 +19,9 @@ import pytest
 from broker.errors import ServiceDied
 from broker.launcher import Launcher
 from components.sph.mpi.launch import DEFAULT_TARGET, cannot_start, mpiexec, sph_launch
-from components.sph.scenes import dam_break_scene
 from components.sph.service import SPHService
 from interfaces.particle_model import ParticleModelClient
+from validation.sph.scenes import dam_break_scene
 
 
 @pytest.fixture(scope="module")

@@ -5,9 +5,9 @@ import re
 
 import numpy as np
 import pytest
-from sph_cases import tank_scene
 
 from components.sph.params import check_scene, params_from_scene
+from validation.sph.scenes import tank_scene
 
 
 def test_defaults_and_values():

@@ -5,12 +5,12 @@ import math
 import meshio
 import numpy as np
 import pytest
-from sph_cases import tank_scene
 
 from broker import wire
 from components.sph.service import SPHService
 from components.sph.vtk_io import PvdSeries, particle_point_data, write_points, write_segments
 from interfaces.particle_model import ParticleModelClient
+from validation.sph.scenes import tank_scene
 
 H = 0.5
 

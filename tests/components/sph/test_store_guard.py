@@ -9,12 +9,12 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from sph_cases import dam_break_scene, tank_scene
 
 from components.sph.guard import SPHInstabilityError
 from components.sph.params import params_from_scene
 from components.sph.solver import Solver
 from components.sph.store import BUFFER, FLUID, WALL, ParticleStore
+from validation.sph.scenes import dam_break_scene, tank_scene
 
 
 def test_add_remove_keeps_order_and_capacity():

@@ -75,7 +75,7 @@ def test_delta_sph_keeps_hydrostatic_and_smooths_noise():
     pr = params(h)
     # hydrostatic density field: the corrected diffusion (Fourtakas) leaves it alone
     z = st["z"][: st.n]
-    st["rho"][: st.n] = RHO0 * (1 + RHO0 * 9.81 * (0.3 - z) / pr["B"]) ** (1 / 7)
+    st["rho"][: st.n] = eos.inverse_tait(RHO0 * 9.81 * (0.3 - z), RHO0, pr["B"], eos.XI)
     call_unit(DELTA_SPH, st.n, st.arrays(), pr, ns.pairs())
     corrected = np.abs(st["drho"][: st.n][inner]).max()
     # without the correction it diffuses the hydrostatic gradient (on a lattice the
@@ -220,10 +220,9 @@ def test_kernel_count_default_neighbours():
 @pytest.mark.parametrize("delta", [0.1, 0.0])
 def test_fused_forces_equal_the_separate_units(viscosity, delta):
     """The fused loop is an optimisation: it must reproduce the unfused units' sum."""
-    from sph_cases import tank_scene
-
     from components.sph.params import params_from_scene
     from components.sph.solver import Solver
+    from validation.sph.scenes import tank_scene
 
     scene = tank_scene(n_depth=10, viscosity=viscosity, nu=1e-3, delta=delta)
     s = Solver(params_from_scene(scene))

@@ -24,18 +24,17 @@ from components.data import data_file
 from components.sph.guard import SPHInstabilityError
 from components.sph.params import params_from_scene
 from components.sph.solver import Solver
+from validation.sph.cases import fit_shift, surge_front
+from validation.sph.scenes import dam_break_scene
 
 # measured surge front, data/dam_break/SOURCE.md; read by each test, so a missing file fails it
 MM = ("dam_break", "martin_moyce_1952.csv")
 
 
-def scene(n_width: int, L: float = 1.0, length: float = 6.0) -> dict:
-    return {"scene": {"g": 9.81},
-            "bathymetry": {"points": [[-1.0, 0.0], [length * L + 1.0, 0.0]]},
-            "sph": {"x0": 0.0, "x1": length * L, "dr": L / n_width,
-                    "c0": 10 * math.sqrt(9.81 * 2 * L), "z1": 3.0 * L, "walls": "usaw",
-                    "viscosity": "artificial", "alpha": 0.02, "slip": "free-slip",
-                    "h_over_dr": 1.3, "fluid": [{"box": [0.0, 0.0, L, 2 * L]}]}}
+def scene(n_width: int) -> dict:
+    """The core's dam break (validation/sph/scenes.py: L = 1, a 6 L tank, h/dr = 1.3,
+    free-slip) with USAW walls."""
+    return dam_break_scene(1.0, n_width, walls="usaw")
 
 
 def front(n_width: int, T_end: float = 2.6) -> tuple[np.ndarray, np.ndarray, Solver]:
@@ -43,29 +42,16 @@ def front(n_width: int, T_end: float = 2.6) -> tuple[np.ndarray, np.ndarray, Sol
     numba.set_num_threads(1)
     try:
         s = Solver(params_from_scene(scene(n_width)))
-        k = math.sqrt(2 * 9.81)
-        Ts, Zs = [0.0], [1.0]
-        for T in np.arange(0.05, T_end + 1e-9, 0.05):
-            s.advance(T / k)
-            st = s.store
-            n = st.n_owned
-            fl = st.kind[:n] == 0
-            Ts.append(T)
-            Zs.append(st["x"][:n][fl].max() + 0.5 * s.p.dr)  # front = last centre + dr/2
+        Ts, Zs = surge_front(s, T_end)
     finally:
         numba.set_num_threads(threads)
-    return np.array(Ts), np.array(Zs), s
+    return Ts, Zs, s
 
 
 def compare(Ts: np.ndarray, Zs: np.ndarray) -> tuple[float, float, float]:
-    mm = np.loadtxt(data_file(*MM), delimiter=",", skiprows=1)
-    sel = mm[:, 0] <= 2.3
-    Te, Ze = mm[sel, 0], mm[sel, 1]
-    errs = [(float(np.mean(np.abs(np.interp(Te - dT, Ts, Zs) - Ze) / Ze)), float(dT))
-            for dT in np.linspace(0.0, 0.3, 61)]
-    err, dT = min(errs)
-    lead = float(np.mean((np.interp(Te, Ts, Zs) - Ze) / Ze))
-    return dT, err, lead
+    """(dT, mean relative error after the shift dT, unshifted lead): validation's fit."""
+    fit = fit_shift(Ts, Zs)
+    return fit["dT"], fit["err_shifted"], fit["lead_unshifted"]
 
 
 def test_usaw_dam_break_coarse() -> None:
@@ -105,48 +91,41 @@ def run_defaults(walls: str, n_width: int, T_end: float):
     """(T, front, rho range, solver) sampled every 0.05 in T up to T_end."""
     s = Solver(params_from_scene(defaults_scene(walls, n_width)))
     assert s.p.h_over_dr == 2.0 and s.p.alpha == 0.02  # the defaults under test
-    k = math.sqrt(2 * 9.81)
-    Ts, Zs, lo, hi = [0.0], [1.0], 1.0, 1.0
-    for T in np.arange(0.05, T_end + 1e-9, 0.05):
-        s.advance(T / k)
-        st = s.store
-        n = st.n_owned
-        fl = st.kind[:n] == 0
-        r = st["rho"][:n][fl] / s.p.rho0
-        lo, hi = min(lo, float(r.min())), max(hi, float(r.max()))
-        Ts.append(T)
-        Zs.append(st["x"][:n][fl].max() + 0.5 * s.p.dr)
-    return np.array(Ts), np.array(Zs), (lo, hi), s
+    rho = [1.0, 1.0]                                     # the range of rho / rho0
+
+    def density_range(T: float, st, fl: np.ndarray) -> None:
+        r = st["rho"][:st.n_owned][fl] / s.p.rho0
+        rho[:] = min(rho[0], float(r.min())), max(rho[1], float(r.max()))
+
+    Ts, Zs = surge_front(s, T_end, each=density_range)
+    return Ts, Zs, tuple(rho), s
 
 
-@pytest.mark.parametrize("walls", ["dummy", "usaw"])
-def test_dam_break_surge_defaults(walls: str) -> None:
-    """Runs at the defaults (h/dr = 2.0, no-slip, alpha = 0.02): L/20, collapse and surge
-    to T = 3.0 (front at ~3.8 L of the 6 L tank): front within 5 % of Martin & Moyce
-    (one fitted delay), not lagging it, density inside 1 +- 0.05 (the guard stops at
-    0.1), no particle through a wall."""
-    Ts, Zs, (lo, hi), s = run_defaults(walls, 20, 3.0)
+def check_surge_defaults(walls: str, n_width: int) -> None:
+    """Front within 5 % of Martin & Moyce to T = 3.0 (one fitted delay), not lagging it,
+    density inside 1 +- 0.05 (the guard stops at 0.1), no particle through a wall."""
+    Ts, Zs, (lo, hi), s = run_defaults(walls, n_width, 3.0)
     dT, err, lead = compare(Ts, Zs)
-    print(f"\n[{walls} dam break, defaults] L/20 dT={dT:.3f} mean|err|={err:.4f} "
+    print(f"\n[{walls} dam break, defaults] L/{n_width} dT={dT:.3f} mean|err|={err:.4f} "
           f"lead={lead:+.4f} rho {lo:.4f}..{hi:.4f}")
     assert err < 0.05, (dT, err)
     assert lead >= 0.0, lead
     assert 0.95 < lo and hi < 1.05, (lo, hi)
     assert s.guard.state["escaped"] == 0
+
+
+@pytest.mark.parametrize("walls", ["dummy", "usaw"])
+def test_dam_break_surge_defaults(walls: str) -> None:
+    """Runs at the defaults (h/dr = 2.0, no-slip, alpha = 0.02): L/20, collapse and surge
+    to T = 3.0 (front at ~3.8 L of the 6 L tank)."""
+    check_surge_defaults(walls, 20)
 
 
 @pytest.mark.slow
 @pytest.mark.parametrize("walls", ["dummy", "usaw"])
 def test_dam_break_surge_defaults_fine(walls: str) -> None:
     """Runs at the defaults (h/dr = 2.0): the surge test at L/50."""
-    Ts, Zs, (lo, hi), s = run_defaults(walls, 50, 3.0)
-    dT, err, lead = compare(Ts, Zs)
-    print(f"\n[{walls} dam break, defaults] L/50 dT={dT:.3f} mean|err|={err:.4f} "
-          f"lead={lead:+.4f} rho {lo:.4f}..{hi:.4f}")
-    assert err < 0.05, (dT, err)
-    assert lead >= 0.0, lead
-    assert 0.95 < lo and hi < 1.05, (lo, hi)
-    assert s.guard.state["escaped"] == 0
+    check_surge_defaults(walls, 50)
 
 
 # Impact on the far wall. c0 = 20 sqrt(g H) (H = 2 L): Mach <= 0.1 at the surge speed
@@ -164,22 +143,20 @@ def run_impact(walls: str, n_width: int, T_end: float):
     s = Solver(params_from_scene(sc))
     assert s.p.h_over_dr == 2.0 and s.p.alpha == 0.02 and s.p.slip == "no-slip"
     assert s.p.density_tolerance == 0.1
-    k = math.sqrt(2 * 9.81)
-    Ts, Zs, lo, hi, runup, pen = [0.0], [1.0], 1.0, 1.0, 0.0, -1.0
-    for T in np.arange(0.05, T_end + 1e-9, 0.05):
-        s.advance(T / k)
-        st = s.store
+    m = {"lo": 1.0, "hi": 1.0, "runup": 0.0, "pen": -1.0}
+
+    def measure(T: float, st, fl: np.ndarray) -> None:
         n = st.n_owned
-        fl = st.kind[:n] == 0
         x, z = st["x"][:n][fl], st["z"][:n][fl]
         r = st["rho"][:n][fl] / s.p.rho0
-        lo, hi = min(lo, float(r.min())), max(hi, float(r.max()))
-        pen = max(pen, -x.min(), x.max() - 6.0, -z.min())  # centre behind a wall line
+        m["lo"], m["hi"] = min(m["lo"], float(r.min())), max(m["hi"], float(r.max()))
+        # a centre behind a wall line
+        m["pen"] = max(m["pen"], -x.min(), x.max() - 6.0, -z.min())
         near = x > 5.5
-        runup = max(runup, float(z[near].max()) if near.any() else 0.0)
-        Ts.append(T)
-        Zs.append(x.max() + 0.5 * s.p.dr)
-    return np.array(Ts), np.array(Zs), (lo, hi), runup, pen / s.p.dr, s
+        m["runup"] = max(m["runup"], float(z[near].max()) if near.any() else 0.0)
+
+    Ts, Zs = surge_front(s, T_end, each=measure)
+    return Ts, Zs, (m["lo"], m["hi"]), m["runup"], m["pen"] / s.p.dr, s
 
 
 def check_impact(walls: str, n_width: int, T_end: float, runup_min: float) -> None:

@@ -11,38 +11,22 @@ is off and the body force accelerates the whole channel uniformly (u = F t).
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 import pytest
 
 from components.sph.params import params_from_scene
 from components.sph.solver import Solver
 from components.sph.usaw import laminar
+from validation.sph.cases import poiseuille_analytic
+from validation.sph.scenes import poiseuille_scene
 
 H, NU, F = 1e-3, 1e-6, 1e-4
 UMAX = F * H * H / (8 * NU)
 
 
 def scene(n_across: int = 20, **sph) -> dict:
-    dr = H / n_across
-    Lx, ext = 10 * dr, 10 * dr
-    return {"scene": {"g": 0.0}, "bathymetry": {"points": [[-1.0, 0.0], [1.0, 0.0]]},
-            "obstacles": [{"polygon": [[-ext, H], [Lx + ext, H], [Lx + ext, H + ext],
-                                       [-ext, H + ext]]}],
-            "sph": {"x0": 0.0, "x1": Lx, "dr": dr, "c0": 100 * UMAX, "z1": 2 * H,
-                    "left": "periodic", "right": "periodic", "walls": "usaw",
-                    "viscosity": "laminar", "nu": NU, "body_force": [F, 0.0],
-                    "h_over_dr": 1.5, "fluid": [{"box": [0.0, 0.0, Lx, H]}], **sph}}
-
-
-def analytic(z: np.ndarray, t: float, nterm: int = 60) -> np.ndarray:
-    u = F / (2 * NU) * z * (H - z)
-    for n in range(nterm):
-        k = 2 * n + 1
-        u = u - 4 * F * H * H / (NU * math.pi**3 * k**3) * np.sin(math.pi * z * k / H) * \
-            np.exp(-k * k * math.pi**2 * NU * t / H**2)
-    return u
+    """The core's Poiseuille channel (validation/sph/scenes.py) between USAW plates."""
+    return poiseuille_scene(n_across, H=H, nu=NU, F=F, walls="usaw", **sph)
 
 
 def test_scheme_routes_laminar_to_the_usaw_operator() -> None:
@@ -78,7 +62,7 @@ def test_usaw_poiseuille_profile(t_end: float) -> None:
     n = st.n_owned
     fl = st.kind[:n] == 0
     z, u = st["z"][:n][fl], st["u"][:n][fl]
-    err = np.abs(u - analytic(z, t_end)).max() / UMAX
+    err = np.abs(u - poiseuille_analytic(z, t_end, H=H, nu=NU, F=F)).max() / UMAX
     print(f"\n[usaw poiseuille] t={t_end} max|u-u_a|/u_max={err:.5f}")
     assert err < 0.02, err
     assert z.min() > 0.0 and z.max() < H

@@ -8,15 +8,12 @@ import math
 
 import numpy as np
 import pytest
-from sph_cases import dam_break_scene, poiseuille_analytic, poiseuille_scene, tank_scene
 
-from components.data import data_file
 from components.sph.diagnostics import Probe
 from components.sph.params import params_from_scene
 from components.sph.solver import Solver
-
-# measured surge front, data/dam_break/SOURCE.md; read by each test, so a missing file fails it
-MM = ("dam_break", "martin_moyce_1952.csv")
+from validation.sph.cases import fit_shift, poiseuille_analytic, surge_front
+from validation.sph.scenes import dam_break_scene, poiseuille_scene, tank_scene
 
 
 def run_tank(n_depth: int, t_end: float = 2.0, H: float = 0.5):
@@ -55,38 +52,10 @@ def test_hydrostatic_tank_issue_resolution():
     check_tank(*run_tank(50))
 
 
-def front_curve(n_width: int, T_end: float = 2.6):
-    L = 1.0
-    s = Solver(params_from_scene(dam_break_scene(L, n_width)))
-    k = math.sqrt(2 * 9.81 / L)
-    Ts, Zs = [0.0], [1.0]
-    for T in np.arange(0.05, T_end + 1e-9, 0.05):
-        s.advance(T / k)
-        st = s.store
-        n = st.n_owned
-        fl = st.kind[:n] == 0
-        Ts.append(T)
-        Zs.append((st["x"][:n][fl].max() + 0.5 * s.p.dr) / L)  # front = last centre + dr/2
-    return np.array(Ts), np.array(Zs)
-
-
-def compare_martin_moyce(Ts, Zs):
-    """Best shift 0 <= dT <= 0.3 (gate-opening delay) and the mean relative error."""
-    mm = np.loadtxt(data_file(*MM), delimiter=",", skiprows=1)
-    sel = mm[:, 0] <= 2.3
-    Te, Ze = mm[sel, 0], mm[sel, 1]
-    best = (None, math.inf)
-    for dT in np.linspace(0.0, 0.3, 61):
-        err = np.mean(np.abs(np.interp(Te - dT, Ts, Zs) - Ze) / Ze)
-        if err < best[1]:
-            best = (float(dT), float(err))
-    lead = np.mean((np.interp(Te, Ts, Zs) - Ze) / Ze)
-    return best[0], best[1], float(lead)
-
-
 def check_dam_break(n_width):
-    Ts, Zs = front_curve(n_width)
-    dT, err, lead = compare_martin_moyce(Ts, Zs)
+    Ts, Zs = surge_front(Solver(params_from_scene(dam_break_scene(1.0, n_width))), 2.6)
+    fit = fit_shift(Ts, Zs)
+    dT, err, lead = fit["dT"], fit["err_shifted"], fit["lead_unshifted"]
     print(f"\n[dam break] dr=L/{n_width} dT={dT:.3f} mean|err|={err:.4f} "
           f"unshifted lead={lead:+.4f}")
     print("[dam break curve] " + " ".join(f"{t:.2f}:{z:.4f}" for t, z in zip(Ts, Zs,

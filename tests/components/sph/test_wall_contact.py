@@ -13,7 +13,6 @@ import math
 
 import numpy as np
 import pytest
-from sph_cases import tank_scene
 
 from components.sph import wall_contact
 from components.sph.params import check_scene, params_from_scene
@@ -21,6 +20,7 @@ from components.sph.scheme import derive_params, models_for
 from components.sph.solver import Solver
 from components.sph.store import FLUID
 from components.sph.units import call_unit
+from validation.sph.scenes import tank_scene
 
 DR, C0 = 0.005, 20.0
 

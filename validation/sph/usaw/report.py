@@ -85,9 +85,10 @@ def fig_gamma() -> None:
 
 
 def _quad_corner(deg: int, d: float, h: float, integrate) -> float:
+    from components.sph.kernel import w_of_r
+
     def wk(zz: float, xx: float) -> float:
-        q = math.hypot(xx - d, zz - d) / h
-        return 7 / (4 * math.pi * h * h) * (1 - q / 2) ** 4 * (2 * q + 1) if q < 2 else 0.0
+        return w_of_r(math.hypot(xx - d, zz - d), h)
 
     R = 2 * h
     if deg == 90:

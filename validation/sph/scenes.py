@@ -1,4 +1,7 @@
-"""Scene builders for the SPH tests (plain scene dicts as the service receives them)."""
+"""Scene tables of the standard SPH cases (hydrostatic tank, Martin & Moyce dam break,
+body-force Poiseuille channel) as plain scene dicts, the form the service receives: used
+by the validation cases (cases.py), the MPI runner (mpi_cases.py) and the tests. Keyword
+arguments override or add ``[sph]`` keys (``walls="usaw"``, ...)."""
 
 from __future__ import annotations
 
@@ -7,6 +10,7 @@ import math
 
 def tank_scene(H: float = 0.5, n_depth: int = 25, width: float = 1.0, h_over_dr: float = 1.5,
                **sph) -> dict:
+    """Still water H deep in a closed tank ``width`` long (dummy walls)."""
     dr = H / n_depth
     s = {"x0": 0.0, "x1": width, "dr": dr, "c0": 10 * math.sqrt(9.81 * H), "z1": 1.6 * H,
          "left": "wall", "right": "wall", "walls": "dummy", "viscosity": "artificial",
@@ -45,15 +49,3 @@ def poiseuille_scene(n_across: int = 20, h_over_dr: float = 1.5, H: float = 1e-3
             "obstacles": [{"polygon": [[-ext, H], [Lx + ext, H], [Lx + ext, H + ext],
                                        [-ext, H + ext]]}],
             "sph": s}
-
-
-def poiseuille_analytic(z, t, H=1e-3, nu=1e-6, F=1e-4, nterm=60):
-    """Morris et al. (1997) series for the start-up of body-force Poiseuille flow."""
-    import numpy as np
-
-    u = F / (2 * nu) * z * (H - z)
-    for n in range(nterm):
-        k = 2 * n + 1
-        u = u - 4 * F * H * H / (nu * np.pi ** 3 * k ** 3) * np.sin(np.pi * z * k / H) * np.exp(
-            -k * k * np.pi ** 2 * nu * t / H ** 2)
-    return u
