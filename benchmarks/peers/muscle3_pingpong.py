@@ -29,6 +29,7 @@ _tts.TcpTransportServer._get_if_addresses = lambda self: ["127.0.0.1"]
 import libmuscle  # noqa: E402
 import numpy as np  # noqa: E402
 import ymmsl  # noqa: E402
+from bg_spin import start_bg_spin  # noqa: E402
 from libmuscle import Grid, Instance, Message  # noqa: E402
 from libmuscle.runner import run_simulation  # noqa: E402
 from ymmsl import Operator  # noqa: E402
@@ -116,16 +117,6 @@ settings:
   modes: {modes}
   muscle_profile_level: {prof}
 """
-
-
-def start_bg_spin():
-    """PEERS_BG_SPIN=1: run a nice-19 busy loop (self-terminating after 900 s) so
-    the 2 vCPUs never enter haltpoll idle; shows the VM idle-wakeup cost."""
-    if os.environ.get("PEERS_BG_SPIN", "0") != "1":
-        return None
-    import subprocess
-    code = "import os,time\nos.nice(19)\nt=time.time()+900\nwhile time.time()<t: pass"
-    return subprocess.Popen([sys.executable, "-c", code])
 
 
 def main():

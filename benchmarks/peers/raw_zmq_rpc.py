@@ -22,6 +22,7 @@ import time
 import msgpack
 import numpy as np
 import zmq
+from bg_spin import start_bg_spin
 
 SIZES = [8, 8 * 1024, 1024 * 1024, 10 * 1024 * 1024]          # bytes
 ITERS = {8: 2000, 8192: 2000, 1048576: 200, 10485760: 30}     # per repeat
@@ -120,16 +121,6 @@ def run(pattern, transport, tmpdir):
         if p.is_alive():
             p.terminate()
     return res
-
-
-def start_bg_spin():
-    """PEERS_BG_SPIN=1: run a nice-19 busy loop (self-terminating after 900 s) so
-    the 2 vCPUs never enter haltpoll idle; shows the VM idle-wakeup cost."""
-    if os.environ.get("PEERS_BG_SPIN", "0") != "1":
-        return None
-    import subprocess
-    code = "import os,time\nos.nice(19)\nt=time.time()+900\nwhile time.time()<t: pass"
-    return subprocess.Popen([sys.executable, "-c", code])
 
 
 def main():
