@@ -3,8 +3,6 @@
 from __future__ import annotations
 
 import json
-import os
-import signal
 import subprocess
 import sys
 import time
@@ -17,6 +15,8 @@ import pytest
 from wavecouple import run as runmod
 from wavecouple.plots import read_gauges
 from wavecouple.scene import load
+
+from .service_kill import kill_fails_the_run
 
 ROOT = Path(__file__).resolve().parents[2]
 FB = ROOT / "configs" / "flat_bottom.toml"
@@ -89,13 +89,7 @@ def test_killing_the_sph_service_fails_the_run_and_stops_the_wave_model(tmp_path
         time.sleep(0.2)
     kids = psutil.Process(proc.pid).children(recursive=True)
     sph = next(k for k in kids if "sph" in " ".join(k.cmdline()))
-    t0 = time.monotonic()
-    os.kill(sph.pid, signal.SIGKILL)
-    proc.wait(60)
-    assert time.monotonic() - t0 < 5.0
-    assert proc.returncode == runmod.EXIT_FAILED
-    s = json.loads((tmp_path / "summary.json").read_text())
-    assert s["status"] == "failed" and "service 'sph' died" in s["reason"]
+    kill_fails_the_run(proc, sph, "sph", tmp_path, 60)
     rows = _gauges(tmp_path)
     assert rows.shape[0] >= 4 and np.all(np.isfinite(rows))
     time.sleep(1.0)

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-import os
 import signal
 import subprocess
 import sys
@@ -17,6 +16,8 @@ import pytest
 from wavecouple import run as runmod
 from wavecouple.plots import read_gauges
 from wavecouple.scene import load
+
+from .service_kill import kill_fails_the_run
 
 ROOT = Path(__file__).resolve().parents[2]
 WAVECOUPLE = Path(sys.executable).parent / "wavecouple"
@@ -125,13 +126,7 @@ def test_killed_service_fails_the_run_fast(tmp_path: Path) -> None:
     _wait_rows(tmp_path / "gauges.csv", 20)
     service = next(k for k in psutil.Process(proc.pid).children(recursive=True)
                    if "broker.service" in " ".join(k.cmdline()))
-    t0 = time.monotonic()
-    os.kill(service.pid, signal.SIGKILL)
-    proc.wait(30)
-    assert time.monotonic() - t0 < 5.0
-    assert proc.returncode == runmod.EXIT_FAILED
-    s = json.loads((tmp_path / "summary.json").read_text())
-    assert s["status"] == "failed" and "service 'wave' died" in s["reason"]
+    kill_fails_the_run(proc, service, "wave", tmp_path, 30)
     assert _valid_rows(tmp_path / "gauges.csv") >= 20
 
 
