@@ -54,26 +54,28 @@ def compare(Ts: np.ndarray, Zs: np.ndarray) -> tuple[float, float, float]:
     return fit["dT"], fit["err_shifted"], fit["lead_unshifted"]
 
 
-def test_usaw_dam_break_coarse() -> None:
-    Ts, Zs, s = front(20)
+def check_usaw_front(n_width: int) -> Solver:
+    """Front within 5 % of Martin & Moyce (one fitted delay), not lagging it, no particle
+    through a wall; returns the solver at the end."""
+    Ts, Zs, s = front(n_width)
     dT, err, lead = compare(Ts, Zs)
-    print(f"\n[usaw dam break] dr=L/20 dT={dT:.3f} mean|err|={err:.4f} lead={lead:+.4f}")
+    print(f"\n[usaw dam break] dr=L/{n_width} dT={dT:.3f} mean|err|={err:.4f} "
+          f"lead={lead:+.4f}")
     assert err < 0.05, (dT, err)
     assert lead >= 0.0, lead
     assert s.guard.state["escaped"] == 0
-    st = s.store
+    return s
+
+
+def test_usaw_dam_break_coarse() -> None:
+    st = check_usaw_front(20).store
     n = st.n_owned
     assert st["z"][:n][st.kind[:n] == 0].min() > 0.0
 
 
 @pytest.mark.slow
 def test_usaw_dam_break_issue_resolution() -> None:
-    Ts, Zs, s = front(50)
-    dT, err, lead = compare(Ts, Zs)
-    print(f"\n[usaw dam break] dr=L/50 dT={dT:.3f} mean|err|={err:.4f} lead={lead:+.4f}")
-    assert err < 0.05, (dT, err)
-    assert lead >= 0.0, lead
-    assert s.guard.state["escaped"] == 0
+    check_usaw_front(50)
 
 
 def defaults_scene(walls: str, n_width: int) -> dict:
