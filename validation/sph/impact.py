@@ -18,7 +18,8 @@ the point on the wall face, sampled every output.every = 1 ms; it is then smooth
 centred moving average over SMOOTH_S = 10 ms (ΔT = 0.040), which removes the single-sample
 acoustic spikes of weakly compressible SPH and leaves the measured rise (ΔT ≈ 0.2 from
 P = 0.1 to the peak) intact. ``peak``: max P over T < T_FIRST (the first impact);
-``impulse``: ∫ P dT over IMPULSE_T; ``arrival``: first T where P >= ARRIVAL_P.
+``impulse``: ∫ P dT over IMPULSE_T; ``arrival``: first T where P >= ARRIVAL_P. The surge
+front: T at which the water at each [[gauges]] point first stands FRONT_DEPTH above the bed.
 """
 
 from __future__ import annotations
@@ -44,6 +45,8 @@ SMOOTH_S = 0.010              # moving-average window of SPH's probe series (s)
 T_FIRST = 4.0                 # the first impact: T < 4 (the jet's re-entry is at T ≈ 5.8)
 IMPULSE_T = (2.0, 4.0)        # impulse window in T
 ARRIVAL_P = 0.1               # arrival: P first reaches this
+BED_Z = -0.6                  # the scene's bed
+FRONT_DEPTH = 0.01            # the front has passed a gauge when the water there is this deep
 
 
 def measured(sensor: str = "P1") -> tuple[np.ndarray, np.ndarray]:
@@ -98,6 +101,23 @@ def sph_series(run: Path, sensor: str = "P1", smoothed: bool = True
     return t * math.sqrt(G / H), p / (RHO * G * H)
 
 
+def front_arrivals(run: Path, depth: float = FRONT_DEPTH) -> dict[str, float]:
+    """T at which the surge front passes each gauge of a run (the water first stands
+    ``depth`` above the bed there): the front position x_f(T) at the gauges' x."""
+    from wavecouple.outputs import read_table
+
+    path = Path(run) / "gauges.csv"
+    if not path.is_file():
+        return {}
+    names, _, data = read_table(path)
+    T = data[:, 0] * math.sqrt(G / H)
+    out = {}
+    for j, name in enumerate(names[1:], start=1):
+        wet = np.nonzero(data[:, j] - BED_Z > depth)[0]
+        out[name] = float(T[wet[0]]) if wet.size else math.nan
+    return out
+
+
 def run_info(run: Path) -> dict:
     """dr, particles over H, fluid particles, SPH compute seconds and status of a run."""
     import tomllib
@@ -132,7 +152,7 @@ def report(runs: list[Path], figure: Path | None = None) -> dict:
     rows = []
     for info, r in zip(infos, runs, strict=True):
         T, P = sph_series(r)
-        rows.append({**info, **measures(T, P)})
+        rows.append({**info, **measures(T, P), "front": front_arrivals(r)})
     data = measures(*measured("P1"))
     out: dict = {"data": data, "rows": rows}
     ns = [row["n"] for row in rows]
@@ -149,6 +169,13 @@ def report(runs: list[Path], figure: Path | None = None) -> dict:
               f"{row['arrival']:.3f} | {row['sph_compute_s']:.0f} | {row['status']} |")
     print(f"| data | | | {data['peak']:.3f} | {data['T_peak']:.2f} | {data['impulse']:.3f} "
           f"| {data['arrival']:.3f} | | |")
+    gauges = sorted({g for row in rows for g in row["front"]})
+    if gauges:
+        print("\n| H/dr | " + " | ".join(f"T at {g[1:]} m" for g in gauges) + " |")
+        print("|---|" + "---|" * len(gauges))
+        for row in rows:
+            print(f"| {row['n']} | " + " | ".join(f"{row['front'].get(g, math.nan):.3f}"
+                                                 for g in gauges) + " |")
     print(json.dumps(out))
     if figure is not None:
         plot(runs, infos, figure)
