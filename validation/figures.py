@@ -10,7 +10,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-FIGURES = Path(__file__).resolve().parents[1] / "docs" / "figures"
+FIGURE_DIR = Path(__file__).resolve().parents[1] / "docs" / "figures"
 DPI = 110
 
 

@@ -312,7 +312,7 @@ def test_garbage_on_the_heartbeat_socket_is_not_a_client(spawned) -> None:
 
 # --- time limits and argument checks of the two services ------------------------------
 
-WAVE_SCENE = Path(__file__).parents[1] / "components" / "boussinesq" / "scenes" / \
+WAVE_SCENE = Path(__file__).parents[2] / "validation" / "boussinesq" / "scenes" / \
     "flat_bottom_bsq.toml"
 
 

@@ -20,12 +20,11 @@ from components.boussinesq.dispersion import omega_airy, omega_nwogu
 from components.boussinesq.service import BoussinesqService
 from validation.boussinesq import cases
 from validation.boussinesq.oracles import EULER_SOLITARY, omega_semidiscrete
-from validation.figures import pyplot, save
+from validation.figures import FIGURE_DIR, pyplot, save
 
 plt = pyplot()
 
 G = 9.81
-ROOT = Path(__file__).resolve().parents[2]
 
 
 def emit(name: str, data: dict) -> None:
@@ -155,8 +154,7 @@ def dam_break(out: Path) -> None:
 
 
 def swap(out: Path) -> None:
-    base = tomllib.loads((ROOT / "tests/components/boussinesq/scenes/flat_bottom_bsq.toml")
-                        .read_text())
+    base = tomllib.loads((Path(__file__).parent / "scenes" / "flat_bottom_bsq.toml").read_text())
     fig, ax = plt.subplots(figsize=(9, 4))
     for model in ("nwogu", "fnl", "nlsw", "linear"):
         scene = copy.deepcopy(base)
@@ -214,7 +212,7 @@ FIGURES = {"dispersion": dispersion, "solitary": solitary, "convergence": conver
 
 def main() -> None:
     ap = argparse.ArgumentParser()
-    ap.add_argument("--out", default=str(ROOT / "docs" / "figures"))
+    ap.add_argument("--out", default=str(FIGURE_DIR))
     ap.add_argument("--only", nargs="*", choices=sorted(FIGURES))
     args = ap.parse_args()
     out = Path(args.out)

@@ -5,7 +5,8 @@
 runs the hydrostatic tank (H = 0.5 m, 2 s), the Martin & Moyce dam break and the laminar
 Poiseuille flow, prints one JSON line with the measured values and writes
 ``sph_hydrostatic.png``, ``sph_dam_break.png`` and ``sph_poiseuille.png``.
-The tests in tests/components/sph/test_validation.py check the same oracles independently.
+tests/components/sph/test_validation.py runs the same cases at coarse resolution against these
+oracles.
 """
 
 from __future__ import annotations

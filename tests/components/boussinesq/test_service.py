@@ -19,7 +19,7 @@ from components.boussinesq.simulation import build
 from interfaces.wave_model import BoundaryState, WaveModelClient
 from validation.boussinesq import oracles
 
-SCENES = Path(__file__).parent / "scenes"
+SCENES = Path(__file__).parents[3] / "validation" / "boussinesq" / "scenes"
 TARGET = "components.boussinesq:BoussinesqService"
 
 

@@ -20,8 +20,8 @@ def test_seed_case_runs_200_s_stable():
     """10 000 steps of the flat-bottom scene (iterated AM4 is weakly unstable on the
     imaginary axis, see dispersion.py): no guard stop, the wave height at x = -5 m over the
     last 20 s within 5 % of H = 0.12 m, the grid-scale content still small."""
-    scene = tomllib.loads((Path(__file__).parent / "scenes" / "flat_bottom_bsq.toml")
-                          .read_text())
+    scene = tomllib.loads((Path(__file__).parents[3] / "validation" / "boussinesq" / "scenes"
+                           / "flat_bottom_bsq.toml").read_text())
     scene["boussinesq"]["right"] = "sponge"
     scene["boussinesq"]["sponge"] = {"left": 2.5, "right": 2.5}
     sim = build(read_settings(scene))

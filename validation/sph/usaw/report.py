@@ -21,7 +21,7 @@ import sys
 
 import numpy as np
 
-from validation.figures import FIGURES, pyplot, save
+from validation.figures import FIGURE_DIR, pyplot, save
 
 
 def fig_gamma() -> None:
@@ -81,7 +81,7 @@ def fig_gamma() -> None:
     ax[1].set_ylabel(r"$\gamma$")
     ax[1].set_title("corner bisector")
     ax[1].legend(fontsize=8)
-    save(fig, FIGURES / "sph_usaw_gamma.png")
+    save(fig, FIGURE_DIR / "sph_usaw_gamma.png")
 
 
 def _quad_corner(deg: int, d: float, h: float, integrate) -> float:
@@ -134,7 +134,7 @@ def fig_loglaw() -> None:
     ax[1].set_xlim(0.0, 3.0)  # k_eq -> 0 at the free surface, where k/k_eq grows to ~20
     ax[1].axvline(1.0, color="r", lw=0.5)
     ax[1].legend(fontsize=8)
-    save(fig, FIGURES / "sph_usaw_loglaw.png")
+    save(fig, FIGURE_DIR / "sph_usaw_loglaw.png")
 
 
 def bed_pressure(s) -> np.ndarray:
@@ -237,7 +237,7 @@ def fig_tank() -> None:
     ax[2].legend(fontsize=8)
     fig.suptitle("USAW hydrostatic tank, H = 0.5 m, c0 = 10 sqrt(gH), alpha = 0.05, h = 1.5 dr, "
                  "usaw_cwall = 2")
-    save(fig, FIGURES / "sph_usaw_tank.png")
+    save(fig, FIGURE_DIR / "sph_usaw_tank.png")
 
 
 def initial_balance() -> None:
