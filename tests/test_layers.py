@@ -58,11 +58,19 @@ def test_the_validation_package_holds_the_cases_and_imports_the_components() -> 
 
 @pytest.mark.parametrize("path", _sources("validation"), ids=lambda p: str(p.relative_to(ROOT)))
 def test_validation_imports_no_test(path: Path) -> None:
-    """The tests import validation/'s oracles and cases, never the reverse."""
+    """The tests import validation/'s oracles, cases and scenes, never the reverse (nor
+    does validation read a file under tests/)."""
     tree = ast.parse(path.read_text())
     bad = {m for m in _modules(tree) if _under(m, ("tests",))}
     assert not bad, (path, bad)
     assert not _path_edits(tree), path
+    docs = {id(n.body[0].value) for n in ast.walk(tree)
+            if isinstance(n, ast.Module | ast.ClassDef | ast.FunctionDef) and n.body
+            and isinstance(n.body[0], ast.Expr) and isinstance(n.body[0].value, ast.Constant)}
+    paths = {n.value for n in ast.walk(tree) if isinstance(n, ast.Constant)
+             and isinstance(n.value, str) and id(n) not in docs
+             and (n.value == "tests" or n.value.startswith("tests/"))}
+    assert not paths, (path, paths)
 
 
 @pytest.mark.parametrize("path", _sources("validation"), ids=lambda p: str(p.relative_to(ROOT)))
