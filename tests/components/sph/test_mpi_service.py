@@ -188,9 +188,11 @@ def test_registered_by_name_over_curve(mpiexec_fixture, tmp_path, monkeypatch):
 
 
 
-def test_cli_run_with_sph_ranks_2(mpiexec_fixture, tmp_path):
-    """`wavecouple run --sph-ranks 2` end to end on the SPH-only dam break: completed, the
-    particle count constant, the snapshots (gathered to rank 0) written."""
+def test_cli_coupled_run_with_sph_ranks_2(mpiexec_fixture, tmp_path):
+    """`wavecouple run --sph-ranks 2` end to end on the coupled demo (the wave enters SPH
+    through the open boundary on rank 0): the gauges, step and particle counts are the
+    serial run's (the ranks do its arithmetic; rounding only), the snapshots are gathered
+    to rank 0 with every particle."""
     import json
     import subprocess
     import sys
@@ -200,16 +202,29 @@ def test_cli_run_with_sph_ranks_2(mpiexec_fixture, tmp_path):
 
     root = Path(__file__).resolve().parents[3]
     exe = Path(sys.executable).parent / "wavecouple"
-    out = tmp_path / "run"
-    r = subprocess.run([str(exe), "run", str(root / "configs" / "dam_break.toml"), "--out",
-                        str(out), "--sph-ranks", "2", "--threads", "1", "--set", "sph.dr=0.005",
-                        "--set", "scene.duration=0.04"],
-                       capture_output=True, text=True, timeout=600, cwd=tmp_path)
-    assert r.returncode == 0, r.stdout[-1500:] + r.stderr[-1500:]
-    summary = json.loads((out / "summary.json").read_text())
-    assert summary["status"] == "completed"
-    n = summary["sph_particles"]
-    assert n["min"] == n["max"] == 800                  # 0.1 x 0.2 m at dr = 0.005
+
+    def run(name, *extra):
+        out = tmp_path / name
+        r = subprocess.run([str(exe), "run", str(root / "configs" / "demo.toml"), "--out",
+                            str(out), "--threads", "1", "--set", "sph.dr=0.04", "--set",
+                            "scene.duration=2.5", *extra],
+                           capture_output=True, text=True, timeout=600, cwd=tmp_path)
+        assert r.returncode == 0, r.stdout[-1500:] + r.stderr[-1500:]
+        lines = [ln for ln in (out / "gauges.csv").read_text().splitlines()
+                 if not ln.startswith("#")]
+        gauges = np.array([[float(v) for v in ln.split(",")] for ln in lines[1:]])
+        return out, json.loads((out / "summary.json").read_text()), gauges
+
+    out, two, g2 = run("two", "--sph-ranks", "2")
+    _, one, g1 = run("one")
+    assert two["status"] == one["status"] == "completed"
+    d2, d1 = two["diagnostics"]["sph"], one["diagnostics"]["sph"]
+    assert d2["mpi"]["ranks"] == 2
+    assert d1["created"] > 0                      # the wave came in through the buffer
+    assert two["sph_steps"] == one["sph_steps"]
+    assert two["sph_particles"] == one["sph_particles"]
+    assert (d2["created"], d2["deleted"]) == (d1["created"], d1["deleted"])
+    assert g2.shape == g1.shape
+    np.testing.assert_allclose(g2, g1, rtol=0, atol=1e-8)   # m; 4 s at dr 0.02: 1.5e-10
     last = sorted((out / "sph").glob("fluid_*.vtu"))[-1]
-    assert meshio.read(last).points.shape[0] == 800
-    assert abs(summary["mass_error_rel"]) < 1e-12
+    assert meshio.read(last).points.shape[0] == d2["n_active"]
