@@ -214,8 +214,8 @@ def profile(dr: float, threads: int, nsteps: int = 50) -> dict:
             if stage == "forces":
                 for r in sc.accumulators:
                     tm("zero", sch.zero_rows, n, s.store[r])
-            for u, args in sc._bound[stage]:
-                tm(u.name, invoke, u, n, pairs, args)
+            for u, args, fn in sc._bound[stage]:
+                tm(u.name, invoke, u, n, pairs, args, fn)
         tm("kicks", s.integ.kicks_correct, dt)
         tm("dt", lambda: setattr(s, "dt", s.integ.next_dt()))
         tm("guard", s.guard.check, s.store, s.t, s.step_count, s.dt)

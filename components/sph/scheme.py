@@ -28,7 +28,7 @@ from . import dummy_walls, eos
 from .continuity import CONTINUITY, DELTA_SPH
 from .fused import FUSED
 from .momentum import BODY_FORCE, PRESSURE
-from .units import STAGES, Model, Unit, bind_args, invoke
+from .units import STAGES, Model, Unit, bind_args, invoke, specialise_unit
 from .viscosity import ART_VISC, LAMINAR
 
 CORE: dict[str, tuple[Unit, ...]] = {
@@ -173,8 +173,17 @@ class Scheme:
         if key == self._bound_key:
             return
         arrays = {**self.search.arrays(), **self.arrays, **self.store.arrays()}
-        self._bound = {s: [(u, bind_args(u, arrays, self.params)) for u in self.stages[s]]
-                       for s in STAGES}
+        pairs = self.search.pairs()
+        n = self.store.n
+        self._bound = {}
+        for s in STAGES:
+            self._bound[s] = []
+            for u in self.stages[s]:
+                args = bind_args(u, arrays, self.params)
+                # the kernel compiled for these argument types (components/jit.py): the
+                # bound arrays stay the same objects until the key changes, and the pair
+                # arrays keep their types
+                self._bound[s].append((u, args, specialise_unit(u, n, pairs, args)))
         self._bound_key = key
 
     def evaluate(self) -> None:
@@ -186,7 +195,7 @@ class Scheme:
             if s == "forces":
                 for r in self.accumulators:
                     zero_rows(n, self.store[r])
-            for u, args in self._bound[s]:
-                invoke(u, n, pairs, args)
+            for u, args, fn in self._bound[s]:
+                invoke(u, n, pairs, args, fn)
             if self.halo is not None and s != "post":
                 self.halo.sync(self.store)

@@ -100,6 +100,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from components.jit import specialise
+
 from .bundles import Pairs
 
 PHASES = ("particle", "pair")
@@ -179,15 +181,24 @@ def bind_args(unit: Unit, arrays: Mapping[str, np.ndarray],
                  for b in unit.bundles)
 
 
-def invoke(unit: Unit, n: int, pairs: tuple, args: tuple) -> None:
-    """Run a bound unit: ``pairs`` is the :data:`bundles.Pairs` of the current step, passed
-    whole to a bundled pair unit and unpacked for one taking the arrays one by one."""
+def _lead(unit: Unit, n: int, pairs: tuple) -> tuple:
+    """The arguments before the bound ones: ``n``, and the pair arrays of a pair unit
+    (whole for a bundled one, one by one otherwise)."""
     if unit.phase != "pair":
-        unit.kernel(n, *args)
-    elif unit.bundles:
-        unit.kernel(n, pairs, *args)
-    else:
-        unit.kernel(n, *pairs, *args)
+        return (n,)
+    return (n, pairs) if unit.bundles else (n, *pairs)
+
+
+def invoke(unit: Unit, n: int, pairs: tuple, args: tuple, fn: Callable | None = None) -> None:
+    """Run a bound unit (``fn``, default ``unit.kernel``): ``pairs`` is the
+    :data:`bundles.Pairs` of the current step."""
+    (unit.kernel if fn is None else fn)(*_lead(unit, n, pairs), *args)
+
+
+def specialise_unit(unit: Unit, n: int, pairs: tuple, args: tuple) -> Callable:
+    """``unit.kernel`` compiled for the types of these arguments (``components/jit.py``:
+    skips numba's per-call typing of the bundles)."""
+    return specialise(unit.kernel, *_lead(unit, n, pairs), *args)
 
 
 def call_unit(unit: Unit, n: int, arrays: Mapping[str, np.ndarray],
