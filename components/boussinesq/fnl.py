@@ -36,6 +36,9 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from components.jit import Specialised
+
+from .bundles import FnlWork, Forcing
 from .errors import UnstableRun
 from .grid import Grid
 from .nwogu import Nwogu, NwoguParams, check_time_step
@@ -60,8 +63,29 @@ from .stencils import (
 
 
 @njit(cache=True, nogil=True)
-def fnl_rhs(eta, u, V, h, beta, lg, rg, inv12dx, inv12dx2, g, src, s_amp, damp, sigma, E, F,
-            w_u, w_hu, w_eta, w_M, w_P, w_V, w_4, ax, bx, axx, bxx):
+def fnl_rhs(eta, u, V, h, beta, sigma, fd, f, E, F, wk):
+    """(E, F) = the time derivatives of (eta, V) at the nodes (module doc); ``beta`` sets
+    z_alpha = beta h, ``sigma`` the selective dissipation rate (1/s, 0 off), ``fd`` a
+    ``bundles.FDStencil``, ``f`` a ``Forcing``, ``wk`` the ``FnlWork`` scratch arrays."""
+    lg = fd.lg
+    rg = fd.rg
+    inv12dx = fd.inv12dx
+    inv12dx2 = fd.inv12dx2
+    g = fd.g
+    src = f.src
+    s_amp = f.s_amp
+    damp = f.damp
+    w_u = wk.w_u
+    w_hu = wk.w_hu
+    w_eta = wk.w_eta
+    w_M = wk.w_M
+    w_P = wk.w_P
+    w_V = wk.w_V
+    w_4 = wk.w_4
+    ax = wk.ax
+    bx = wk.bx
+    axx = wk.axx
+    bxx = wk.bxx
     n = eta.size
     load_state(eta, u, h, lg, rg, w_u, w_hu, w_eta)
     for j in range(n):
@@ -147,6 +171,9 @@ class FullyNonlinear(Nwogu):
         super().__init__(grid, params, forcing)
         self.Lb = to_rowband(self.L)
         self.band = np.zeros_like(self.Lb)
+        self._rhs = Specialised(fnl_rhs)
+        w, v = self.work, self.work_nodes
+        self._work = FnlWork(w[0], w[1], w[2], w[3], w[4], w[5], w[6], v[0], v[1], v[2], v[3])
 
     @staticmethod
     def check(grid: Grid, dt: float) -> list[str]:
@@ -176,11 +203,11 @@ class FullyNonlinear(Nwogu):
 
     def evaluate(self, X, t, u, R) -> None:
         self.velocity(X, X[0], u)
-        w, v = self.work, self.work_nodes
-        fnl_rhs(X[0], u, X[1], self.grid.h, self.params.beta, self.lg, self.rg, self.inv12dx,
-                self.inv12dx2, self.grid.g, self.forcing.source_shape,
-                self.forcing.amplitude(t), self.forcing.damping, self.dissipation_rate, R[0],
-                R[1], w[0], w[1], w[2], w[3], w[4], w[5], w[6], v[0], v[1], v[2], v[3])
+        fo = self.forcing
+        args = (X[0], u, X[1], self.grid.h, self.params.beta, self.dissipation_rate,
+                self.stencil, Forcing(fo.source_shape, fo.amplitude(t), fo.damping), R[0],
+                R[1], self._work)
+        self._rhs((X, u, R), args)
         self.forcing.ends.override_rhs(X, R, self.grid, t)
 
 

@@ -21,6 +21,9 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from components.jit import Specialised
+
+from .bundles import Forcing, FVWork
 from .dispersion import COURANT_MAX_FV
 from .grid import FV_GHOSTS, Grid, Wall, bed_depth
 from .stencils import G, fill_ghosts
@@ -34,8 +37,21 @@ def _minmod(a, b):
 
 
 @njit(cache=True, nogil=True)
-def nlsw_rhs(eta, q, h, h_face, lg, rg, dx, g, src, s_amp, damp, E, F, w_eta, w_u,
-             s_eta, s_u, flux_m, flux_q, HL, HR):
+def nlsw_rhs(eta, q, h, h_face, lg, rg, dx, g, f, E, F, wk):
+    """(E, F) = the time derivatives of (eta, q) at the nodes; ``h_face`` the depth at the
+    n + 1 faces, ``lg``/``rg`` the ghost rules, ``f`` a ``bundles.Forcing``, ``wk`` the
+    ``bundles.FVWork`` scratch arrays."""
+    src = f.src
+    s_amp = f.s_amp
+    damp = f.damp
+    w_eta = wk.w_eta
+    w_u = wk.w_u
+    s_eta = wk.s_eta
+    s_u = wk.s_u
+    flux_m = wk.flux_m
+    flux_q = wk.flux_q
+    HL = wk.HL
+    HR = wk.HR
     n = eta.size
     for j in range(n):
         w_eta[j + G] = eta[j]
@@ -105,8 +121,12 @@ class ShallowWater:
             hf[-1] = hf[-2]
         self.h_face = hf
         m = n + 2 * G
-        self.work_ext = [np.zeros(m) for _ in range(4)]
-        self.work_face = [np.zeros(n + 1) for _ in range(4)]
+        e = [np.zeros(m) for _ in range(4)]
+        fc = [np.zeros(n + 1) for _ in range(4)]
+        self.work = FVWork(e[0], e[1], e[2], e[3], fc[0], fc[1], fc[2], fc[3])
+        # nlsw_rhs through its specialisation (components/jit.py): numba's per-call typing
+        # of the bundles costs about what the kernel does at a few hundred cells
+        self._rhs = Specialised(nlsw_rhs)
 
     @staticmethod
     def check(grid: Grid, dt: float) -> list[str]:
@@ -136,9 +156,9 @@ class ShallowWater:
 
     def evaluate(self, X, t, u, R) -> None:
         self.velocity(X, X[0], u)
-        e, f = self.work_ext, self.work_face
-        nlsw_rhs(X[0], X[1], self.grid.h, self.h_face, self.lg, self.rg, self.grid.dx,
-                 self.grid.g, self.forcing.source_shape, self.forcing.amplitude(t),
-                 self.forcing.damping, R[0], R[1], e[0], e[1], e[2], e[3], f[0], f[1], f[2],
-                 f[3])
+        fo = self.forcing
+        args = (X[0], X[1], self.grid.h, self.h_face, self.lg, self.rg, self.grid.dx,
+                self.grid.g, Forcing(fo.source_shape, fo.amplitude(t), fo.damping), R[0], R[1],
+                self.work)
+        self._rhs((X, R), args)
         self.forcing.ends.override_rhs(X, R, self.grid, t)

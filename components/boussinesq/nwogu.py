@@ -31,7 +31,10 @@ import numpy as np
 import scipy.sparse as sp
 from numba import njit
 
+from components.jit import Specialised
+
 from . import stencils
+from .bundles import FDStencil, Forcing, NwoguConsts, NwoguWork
 from .dispersion import ALPHA, ALPHA1, OMEGA_DT_MAX, max_frequency
 from .grid import BETA, FD_GHOSTS, Grid
 from .stencils import G, add_selective_dissipation, d1, d2, fill_ghosts, load_state
@@ -87,8 +90,28 @@ def u_to_U_matrix(grid: Grid, params: NwoguParams) -> sp.csr_matrix:
 
 
 @njit(cache=True, nogil=True)
-def nwogu_rhs(eta, u, U, h, lg, rg, inv12dx, inv12dx2, g, a1, a2, nl, src, s_amp, damp, sigma,
-              E, F, w_u, w_hu, w_eta, w_M, w_U, w_4):
+def nwogu_rhs(eta, u, U, h, fd, c, f, E, F, wk):
+    """(E, F) = the time derivatives of (eta, U) at the nodes (module doc); ``fd`` a
+    ``bundles.FDStencil``, ``c`` the ``NwoguConsts``, ``f`` a ``Forcing``, ``wk`` the
+    ``NwoguWork`` scratch arrays."""
+    lg = fd.lg
+    rg = fd.rg
+    inv12dx = fd.inv12dx
+    inv12dx2 = fd.inv12dx2
+    g = fd.g
+    a1 = c.a1
+    a2 = c.a2
+    nl = c.nl
+    sigma = c.sigma
+    src = f.src
+    s_amp = f.s_amp
+    damp = f.damp
+    w_u = wk.w_u
+    w_hu = wk.w_hu
+    w_eta = wk.w_eta
+    w_M = wk.w_M
+    w_U = wk.w_U
+    w_4 = wk.w_4
     n = eta.size
     load_state(eta, u, h, lg, rg, w_u, w_hu, w_eta)
     for j in range(n):
@@ -133,6 +156,13 @@ class Nwogu:
         self.work = [np.zeros(m) for _ in range(self.n_work)]
         self.work_nodes = [np.zeros(grid.n) for _ in range(4)]
         self.dissipation_rate = params.dissipation * np.sqrt(grid.g * grid.h.max()) / grid.dx
+        self.stencil = FDStencil(self.lg, self.rg, self.inv12dx, self.inv12dx2, grid.g)
+        # the rhs kernel through its specialisation (components/jit.py): numba's per-call
+        # typing of the bundles costs about what the kernel does at a few hundred nodes
+        self._rhs = Specialised(nwogu_rhs)
+        self._work = NwoguWork(*self.work[:6])
+        self._consts = NwoguConsts(params.a1, params.a2, 1.0 if params.nonlinear else 0.0,
+                                   self.dissipation_rate)
 
     n_work = 6
     factor_once = True          # the U -> u matrix depends on the bathymetry only
@@ -165,10 +195,9 @@ class Nwogu:
 
     def evaluate(self, X, t, u, R) -> None:
         self.velocity(X, X[0], u)
-        p = self.params
-        w = self.work
-        nwogu_rhs(X[0], u, X[1], self.grid.h, self.lg, self.rg, self.inv12dx, self.inv12dx2,
-                  self.grid.g, p.a1, p.a2, 1.0 if p.nonlinear else 0.0,
-                  self.forcing.source_shape, self.forcing.amplitude(t), self.forcing.damping,
-                  self.dissipation_rate, R[0], R[1], w[0], w[1], w[2], w[3], w[4], w[5])
+        fo = self.forcing
+        args = (X[0], u, X[1], self.grid.h, self.stencil, self._consts,
+                Forcing(fo.source_shape, fo.amplitude(t), fo.damping), R[0], R[1],
+                self._work)
+        self._rhs((X, u, R), args)
         self.forcing.ends.override_rhs(X, R, self.grid, t)
