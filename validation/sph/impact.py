@@ -18,7 +18,8 @@ the point on the wall face, sampled every output.every = 1 ms; it is then smooth
 centred moving average over SMOOTH_S = 10 ms (ΔT = 0.040), which removes the single-sample
 acoustic spikes of weakly compressible SPH and leaves the measured rise (ΔT ≈ 0.2 from
 P = 0.1 to the peak) intact. ``peak``: max P over T < T_FIRST (the first impact);
-``impulse``: ∫ P dT over IMPULSE_T; ``arrival``: first T where P >= ARRIVAL_P. The surge
+``impulse``: ∫ P dT over IMPULSE_T; ``arrival``: first T where P >= ARRIVAL_P;
+``plateau``: the mean of the samples over PLATEAU_T. The surge
 front: T at which the water at each [[gauges]] point first stands FRONT_DEPTH above the bed.
 """
 
@@ -44,6 +45,7 @@ RHO = 1000.0
 SMOOTH_S = 0.010              # moving-average window of SPH's probe series (s)
 T_FIRST = 4.0                 # the first impact: T < 4 (the jet's re-entry is at T ≈ 5.8)
 IMPULSE_T = (2.0, 4.0)        # impulse window in T
+PLATEAU_T = (3.0, 4.0)        # after the first peak: mean P (the sample mean)
 ARRIVAL_P = 0.1               # arrival: P first reaches this
 BED_Z = -0.6                  # the scene's bed
 FRONT_DEPTH = 0.01            # the front has passed a gauge when the water there is this deep
@@ -53,6 +55,16 @@ def measured(sensor: str = "P1") -> tuple[np.ndarray, np.ndarray]:
     """(T, P) of Buchner's record at a sensor, data/dam_break_impact/buchner_2002_<s>.csv."""
     d = np.loadtxt(data_file("dam_break_impact", f"buchner_2002_{sensor}.csv"),
                    delimiter=",", skiprows=1)
+    return d[:, 0], d[:, 1]
+
+
+def de_courcy() -> tuple[np.ndarray, np.ndarray]:
+    """(T, P) of De Courcy et al.'s (2024) delta-SPH at H/400 at the same point as P1
+    (data/dam_break_impact/decourcy_2024_P4.csv; a published numerical solution, not a
+    measurement), sorted by T."""
+    d = np.loadtxt(data_file("dam_break_impact", "decourcy_2024_P4.csv"), delimiter=",",
+                   skiprows=1)
+    d = d[np.argsort(d[:, 0], kind="stable")]
     return d[:, 0], d[:, 1]
 
 
@@ -84,8 +96,10 @@ def measures(T: np.ndarray, P: np.ndarray) -> dict:
         if j > 0 and P[j] > P[j - 1]:
             arrival = float(T[j - 1] + (ARRIVAL_P - P[j - 1]) / (P[j] - P[j - 1])
                             * (T[j] - T[j - 1]))
+    pm = (T >= PLATEAU_T[0]) & (T <= PLATEAU_T[1])
     return {"peak": float(P[k]), "T_peak": float(T[k]),
-            "impulse": float(np.trapezoid(P[m], T[m])), "arrival": arrival}
+            "impulse": float(np.trapezoid(P[m], T[m])), "arrival": arrival,
+            "plateau": float(P[pm].mean()) if pm.any() else math.nan}
 
 
 def sph_series(run: Path, sensor: str = "P1", smoothed: bool = True
@@ -154,21 +168,24 @@ def report(runs: list[Path], figure: Path | None = None) -> dict:
         T, P = sph_series(r)
         rows.append({**info, **measures(T, P), "front": front_arrivals(r)})
     data = measures(*measured("P1"))
-    out: dict = {"data": data, "rows": rows}
+    dc = measures(*de_courcy())
+    out: dict = {"data": data, "de_courcy_2024": dc, "rows": rows}
     ns = [row["n"] for row in rows]
-    if len(rows) >= 3 and all(b == 2 * a for a, b in zip(ns, ns[1:])):
+    if len(rows) >= 3 and all(b == 2 * a for a, b in zip(ns, ns[1:], strict=False)):
         last = rows[-3:]
         out["convergence"] = {q: richardson([row[q] for row in last], 2.0)
-                              for q in ("peak", "impulse", "arrival")}
+                              for q in ("peak", "impulse", "arrival", "plateau")}
     print("| H/dr | dr (mm) | fluid particles | peak P | T of peak | impulse | arrival T "
-          "| SPH CPU s | status |")
-    print("|---|---|---|---|---|---|---|---|---|")
+          "| plateau | SPH CPU s | status |")
+    print("|---|---|---|---|---|---|---|---|---|---|")
     for row in rows:
         print(f"| {row['n']} | {1e3 * row['dr']:.1f} | {row['particles']} | "
               f"{row['peak']:.3f} | {row['T_peak']:.2f} | {row['impulse']:.3f} | "
-              f"{row['arrival']:.3f} | {row['sph_compute_s']:.0f} | {row['status']} |")
-    print(f"| data | | | {data['peak']:.3f} | {data['T_peak']:.2f} | {data['impulse']:.3f} "
-          f"| {data['arrival']:.3f} | | |")
+              f"{row['arrival']:.3f} | {row['plateau']:.3f} | {row['sph_compute_s']:.0f} | "
+              f"{row['status']} |")
+    for name, m in (("measured (Buchner)", data), ("De Courcy 2024, H/400", dc)):
+        print(f"| {name} | | | {m['peak']:.3f} | {m['T_peak']:.2f} | {m['impulse']:.3f} "
+              f"| {m['arrival']:.3f} | {m['plateau']:.3f} | | |")
     gauges = sorted({g for row in rows for g in row["front"]})
     if gauges:
         print("\n| H/dr | " + " | ".join(f"T at {g[1:]} m" for g in gauges) + " |")
@@ -199,6 +216,10 @@ def plot(runs: list[Path], infos: list[dict], figure: Path) -> None:
             ax.plot(T, P, lw=0.4, color="0.6", zorder=0,
                     label=f"H/dr = {infos[-1]['n']}, unsmoothed probe")
         ax.plot(Td, Pd, "ko", ms=3, label="Buchner (2002), measured")
+        if sensor == "P1":
+            Tc, Pc = de_courcy()
+            ax.plot(Tc, Pc, "k:", lw=1.0,
+                    label=r"De Courcy et al. (2024), $\delta$-SPH H/400 (numerical)")
         ax.set_ylabel(r"$p/(\rho g H)$")
         ax.set_title(f"sensor {sensor}, {y:.3f} m above the bed (H = 0.6 m)", fontsize=10)
         ax.set_ylim(-0.3, 1.5 if sensor == "P1" else 0.6)

@@ -23,8 +23,12 @@ def test_measured_record_measures() -> None:
     assert m["T_peak"] == pytest.approx(2.774, abs=1e-3)
     assert m["impulse"] == pytest.approx(0.784, abs=5e-4)
     assert m["arrival"] == pytest.approx(2.478, abs=1e-3)
+    assert m["plateau"] == pytest.approx(0.567, abs=5e-4)
     T, P = impact.measured("P2")
     assert T[0] > 3.0 and abs(P[0]) < 0.02        # P2 is dry at the first impact
+    dc = impact.measures(*impact.de_courcy())     # the numerical reference at P1's height
+    assert dc["impulse"] == pytest.approx(0.271, abs=5e-4)
+    assert dc["plateau"] == pytest.approx(0.246, abs=5e-4)
 
 
 def test_richardson_recovers_a_known_limit() -> None:
@@ -46,3 +50,44 @@ def test_smooth_is_a_centred_moving_average() -> None:
     assert s[45:56] == pytest.approx(np.ones(11))
     assert s[44] == 0.0 and s[56] == 0.0
     assert s.sum() == pytest.approx(p.sum())
+
+
+SCENE = Path(impact.SCENE)
+
+
+def _run(tmp_path: Path, **overrides) -> Path:
+    import wavecouple
+
+    res = wavecouple.run(SCENE, tmp_path / "run", transport="library", progress=False,
+                         **overrides)
+    return Path(res.out)
+
+
+def test_coarse_impact_arrives_with_the_measured_surge(tmp_path: Path) -> None:
+    """H/20 to T = 2.63 (30 s on the loaded box, one thread): the surge reaches P1 within 4 %
+    of the measured arrival T = 2.478 (H/20 to H/80: 2.47-2.49, docs/results/sph.md), the
+    front passes the gauges in order, and the first impact lifts P1 past half the measured
+    peak. With the default no-slip walls the same run arrives at T = 2.90 (+17 %)."""
+    out = _run(tmp_path, **{"sph.dr": impact.H / 20, "scene.duration": 0.65})
+    T, P = impact.sph_series(out)
+    m = impact.measures(T, P)
+    assert m["arrival"] == pytest.approx(2.478, rel=0.04)
+    assert m["peak"] > 0.5 * 0.687
+    front = impact.front_arrivals(out)
+    passed = [front[g] for g in ("x1.6", "x2.0", "x2.4", "x2.8")]
+    assert all(a < b for a, b in zip(passed, passed[1:], strict=False)), front
+    assert passed[-1] < m["arrival"]
+
+
+@pytest.mark.slow
+def test_impact_at_the_scene_resolution_against_the_data(tmp_path: Path) -> None:
+    """The scene as shipped (H/40, to T = 4.04; ~4 min of SPH on one loaded thread): arrival
+    within 3 % and the first-impact peak within 20 % of the measurement (the 20 % target).
+    The impulse target (10 %) is missed: SPH's plateau after the impact sits at 0.1-0.4
+    instead of 0.55 rho g H (docs/results/sph.md, "Dam-break impact on a wall")."""
+    out = _run(tmp_path)
+    m = impact.measures(*impact.sph_series(out))
+    data = impact.measures(*impact.measured("P1"))
+    assert m["arrival"] == pytest.approx(data["arrival"], rel=0.03)
+    assert m["peak"] == pytest.approx(data["peak"], rel=0.20)
+    assert 0.2 * data["impulse"] < m["impulse"] < 0.6 * data["impulse"]    # the known miss
