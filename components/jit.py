@@ -16,6 +16,8 @@ where the argument types are fixed by construction (the same bundle objects; arr
 
 from __future__ import annotations
 
+import weakref
+
 import numpy as np
 from numba.core.registry import CPUDispatcher
 
@@ -41,28 +43,28 @@ def c_float64(*arrays: np.ndarray) -> bool:
 class Specialised:
     """``kernel`` called through its specialisation for callers whose only arguments of
     varying type are the arrays they name in ``checked``: a call goes through the
-    specialisation when each of them is one already seen to pass :func:`c_float64` (kept
-    in ``seen``, so its id cannot be reused while it is trusted), else through ``kernel``
-    (numba types and dispatches it as usual). The other arguments must be of fixed types
-    (the caller's own arrays, scalars and bundles)."""
+    specialisation when each of them is one already seen to pass :func:`c_float64`
+    (``seen`` maps its id to a weak reference, so a new array at a reused id is checked
+    again), else through ``kernel`` (numba types and dispatches it as usual). The other
+    arguments must be of fixed types (the caller's own arrays, scalars and bundles)."""
 
     MAX_SEEN = 32
 
     def __init__(self, kernel) -> None:
         self.kernel = kernel
         self.fn = None
-        self.seen: dict[int, np.ndarray] = {}
+        self.seen: dict[int, weakref.ref] = {}
 
-    def __call__(self, checked: tuple, args: tuple) -> None:
+    def __call__(self, checked: tuple, args: tuple):
         seen = self.seen
         for a in checked:
-            if seen.get(id(a)) is not a:
+            r = seen.get(id(a))
+            if r is None or r() is not a:
                 if not c_float64(a):
-                    self.kernel(*args)
-                    return
+                    return self.kernel(*args)
                 if len(seen) >= self.MAX_SEEN:
                     seen.clear()
-                seen[id(a)] = a
+                seen[id(a)] = weakref.ref(a)
         if self.fn is None:
             self.fn = specialise(self.kernel, *args)
-        self.fn(*args)
+        return self.fn(*args)

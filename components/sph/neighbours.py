@@ -23,6 +23,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, prange
 
+from components.jit import Specialised
+
 from .bundles import Box, CellLists, Pairs
 from .kernel import SUPPORT
 
@@ -229,6 +231,10 @@ class NeighbourSearch:
         self.ncx = self.ncz = 1
         self._bbox = np.zeros((4, NCHUNK))
         self.grid_params = np.zeros(5)  # x0, z0, cs, ncx, ncz of the current grid (in place)
+        # the pair kernels through their specialisations (components/jit.py): the positions
+        # are the caller's (checked), every other argument is this object's, of fixed types
+        self._count = Specialised(count_pairs)
+        self._fill = Specialised(fill_pairs)
 
     def _alloc_particles(self, cap: int) -> None:
         self.cap = cap
@@ -272,7 +278,7 @@ class NeighbourSearch:
         gather_sorted(n, x, z, self.order, self.xs, self.zs)
         cells = CellLists(self.ncx, self.ncz, self.cell, self.cell_start, self.order, self.xs,
                           self.zs)
-        count_pairs(n, x, z, self.rc2, cells, self.nnb, self.mask)
+        self._count((x, z), (n, x, z, self.rc2, cells, self.nnb, self.mask))
         nnz = exclusive_scan(n, self.nnb, self.nbr_start)
         if nnz > self.nnz_cap:
             self.nnz_cap = int(nnz * 1.2) + 64
@@ -281,7 +287,7 @@ class NeighbourSearch:
             self.fij = np.zeros(self.nnz_cap)
             self.version += 1
         self.nnz = nnz
-        fill_pairs(n, x, z, self.h, self.rc2, cells, self.mask, self.pairs())
+        self._fill((x, z), (n, x, z, self.h, self.rc2, cells, self.mask, self.pairs()))
 
     def pairs(self) -> Pairs:
         """The :data:`bundles.Pairs` (nbr_start, nbr_j, wij, fij) every pair unit takes."""
