@@ -102,16 +102,17 @@ def measures(T: np.ndarray, P: np.ndarray) -> dict:
             "plateau": float(P[pm].mean()) if pm.any() else math.nan}
 
 
-def sph_series(run: Path, sensor: str = "P1", smoothed: bool = True
-               ) -> tuple[np.ndarray, np.ndarray]:
-    """(T, P) of a run's probe ``sensor``, smoothed unless ``smoothed=False``."""
+def sph_series(run: Path, sensor: str = "P1", smoothed: bool = True,
+               window_s: float = SMOOTH_S) -> tuple[np.ndarray, np.ndarray]:
+    """(T, P) of a run's probe ``sensor``, smoothed over ``window_s`` unless
+    ``smoothed=False``."""
     from wavecouple.outputs import read_table
 
     names, _, data = read_table(Path(run) / "probes.csv")
     t = data[:, 0]
     p = data[:, names.index(sensor)]
     if smoothed:
-        p = smooth(t, p)
+        p = smooth(t, p, window_s)
     return t * math.sqrt(G / H), p / (RHO * G * H)
 
 
@@ -160,12 +161,12 @@ def richardson(f: list[float], r: float) -> dict:
             "monotone": True}
 
 
-def report(runs: list[Path], figure: Path | None = None) -> dict:
+def report(runs: list[Path], figure: Path | None = None, window_s: float = SMOOTH_S) -> dict:
     runs = [Path(r) for r in runs]
     infos = [run_info(r) for r in runs]
     rows = []
     for info, r in zip(infos, runs, strict=True):
-        T, P = sph_series(r)
+        T, P = sph_series(r, window_s=window_s)
         rows.append({**info, **measures(T, P), "front": front_arrivals(r)})
     data = measures(*measured("P1"))
     dc = measures(*de_courcy())
@@ -261,11 +262,13 @@ def main(argv: list[str] | None = None) -> None:
     p = sub.add_parser("report")
     p.add_argument("runs", type=Path, nargs="+")
     p.add_argument("--figure", type=Path, default=None)
+    p.add_argument("--smooth-ms", type=float, default=1e3 * SMOOTH_S,
+                   help="moving-average window of the probe series (0: none)")
     a = ap.parse_args(argv)
     if a.cmd == "run":
         run(a.n, a.out, a.sets, a.tag)
     else:
-        report(a.runs, a.figure)
+        report(a.runs, a.figure, 1e-3 * a.smooth_ms)
 
 
 if __name__ == "__main__":

@@ -81,13 +81,19 @@ def test_coarse_impact_arrives_with_the_measured_surge(tmp_path: Path) -> None:
 
 @pytest.mark.slow
 def test_impact_at_the_scene_resolution_against_the_data(tmp_path: Path) -> None:
-    """The scene as shipped (H/40, to T = 4.04; ~4 min of SPH on one loaded thread): arrival
-    within 3 % and the first-impact peak within 20 % of the measurement (the 20 % target).
-    The impulse target (10 %) is missed: SPH's plateau after the impact sits at 0.1-0.4
-    instead of 0.55 rho g H (docs/results/sph.md, "Dam-break impact on a wall")."""
+    """The scene as shipped (H/40, to T = 4.04; 213 s of SPH on one loaded thread).
+    Against the measurement: arrival within 3 %, first-impact peak within the 20 % target
+    (0.706 vs 0.687: but SPH's peak is the front's compression spike at T = 2.52, the
+    measured one the top of a slower rise at T = 2.77). The impulse target (10 %) is
+    missed: 0.287 against 0.784, SPH's plateau 0.24 against 0.57 rho g H. Against De Courcy
+    et al.'s delta-SPH at H/400 at the same point, impulse and plateau agree within 15 %
+    (measured: +6 %, -3 %): the miss is not resolution (docs/results/sph.md)."""
     out = _run(tmp_path)
     m = impact.measures(*impact.sph_series(out))
     data = impact.measures(*impact.measured("P1"))
+    dc = impact.measures(*impact.de_courcy())
     assert m["arrival"] == pytest.approx(data["arrival"], rel=0.03)
     assert m["peak"] == pytest.approx(data["peak"], rel=0.20)
     assert 0.2 * data["impulse"] < m["impulse"] < 0.6 * data["impulse"]    # the known miss
+    assert m["impulse"] == pytest.approx(dc["impulse"], rel=0.15)
+    assert m["plateau"] == pytest.approx(dc["plateau"], rel=0.15)
