@@ -4,7 +4,7 @@ Interpolation at a point r uses the current cell lists (built at the current pos
 the last step): the Shepard ratio  f(r) = sum_j V_j f_j W(r - r_j) / sum_j V_j W(r - r_j)
 (V_j = m_j / rho_j), and the fluid fraction c(r) = sum_j V_j W(r - r_j) over fluid and
 buffer particles (c = 1 inside the water, 1/2 on the free surface); both sums come from
-``point_sums.kernel_moments``.
+``point_sums.point_moments``.
 
 * free surface at abscissa x: the highest z where c crosses 1/2 on a column of samples
   (spacing dr/4) from the bed up; elevation eta = z_surface (still water at z = 0); a dry

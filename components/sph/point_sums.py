@@ -21,7 +21,6 @@ hand-written loop it replaced cost (timed before/after, docs/results/sph.md sect
 :func:`point_moments` arguments (``bundles.py``): ``cg`` a ``CellGrid`` (grid = the
 ``NeighbourSearch.grid_params`` x0, z0, cs, ncx, ncz; cell_start; cell_order), ``pf`` a
 ``PointFields`` (kind x z m rho of the particles); it returns a ``Moments``.
-:func:`kernel_moments` is the same sum with every array passed alone.
 """
 
 from __future__ import annotations
@@ -30,7 +29,7 @@ import math
 
 from numba import njit
 
-from .bundles import CellGrid, Moments, PointFields
+from .bundles import Moments
 from .kernel import w_of_r
 
 
@@ -89,13 +88,3 @@ def point_moments(px, pz, cg, pf, fa, fb, fc, kind_lo, kind_hi, walls, linear, h
                     bx += wb * ex
                     bz += wb * ez
     return Moments(s0, sx, sz, sxx, sxz, szz, a0, ax, az, b0, bx, bz, c0)
-
-
-@njit(cache=True, inline="always")
-def kernel_moments(px, pz, grid, cell_start, order, kind, x, z, m, rho, fa, fb, fc, kind_lo,
-                   kind_hi, walls, linear, h):
-    """:func:`point_moments` with the cell grid and particle arrays passed one by one (the
-    call form of ``open_boundary/kernels.py``)."""
-    return point_moments(px, pz, CellGrid(grid, cell_start, order),
-                         PointFields(kind, x, z, m, rho), fa, fb, fc, kind_lo, kind_hi, walls,
-                         linear, h)

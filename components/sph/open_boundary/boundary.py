@@ -31,8 +31,20 @@ import time
 
 import numpy as np
 
+from ..bundles import CellGrid, PointFields
 from ..store import BUFFER
 from . import kernels as K
+from .bundles import (
+    Bed,
+    BufferFields,
+    Candidates,
+    Column,
+    Created,
+    HoleRadii,
+    Occupancy,
+    Sites,
+    zone_geom,
+)
 from .config import DENSITY_MODES, check_config
 from .drive import Drive, profile_points
 from .zone import Zone
@@ -50,6 +62,8 @@ class OpenBoundary:
     """Buffer zones attached to a solver (left driven, right passive) and a damping zone."""
 
     def __init__(self, solver) -> None:
+        """Check the options, build the zones (each MPI rank keeps those of its slab) and
+        the damping zone, allocate the per-step arrays, fill the buffers to their levels."""
         p = solver.p
         cfg = p  # the open-boundary options: SPHParams carries them
         errors = check_config(cfg, p.h_over_dr, p.dr, p.x0, p.x1, p.left, p.right)
@@ -60,64 +74,79 @@ class OpenBoundary:
         self.p = p
         self.store = solver.store
         self.search = solver.search
-        g = solver.geometry
-        self.bed_x = np.ascontiguousarray(g.bed_x)
-        self.bed_z = np.ascontiguousarray(g.bed_z)
+        self.bed_x = np.ascontiguousarray(solver.geometry.bed_x)
+        self.bed_z = np.ascontiguousarray(solver.geometry.bed_z)
         prm = solver.scheme.params
         self.rho0, self.B, self.xi = prm["rho0"], prm["B"], prm["xi"]
         self.g = -prm["gz"]
         self.h = p.h
         self.dr = p.dr
         self.z_top = p.z1
-        self.zones: list[Zone] = []
-        self.driven: Zone | None = None
         self.drive: Drive | None = None
-        if p.left == "open":
-            level = self._initial_level(p.x0, +1)
-            z = Zone("inlet", p.x0, +1, cfg.buffer_layers, p.dr, self.bed_x, self.bed_z,
-                     g.z_ref, p.z1, False, DENSITY_MODES[cfg.buffer_density], level)
-            self.zones.append(z)
-            self.driven = z
-            # The driving state is asked at the buffer's inner face x0 by default: the
-            # buffer moves as one piston, so the volume flux into the fluid is its velocity
-            # times the column at x0, which must be the continuum's flux *there*. Sampled
-            # at the centre (x0 - D/2), a short closed tank filled through the buffer rises
-            # 6 % too high (u(x0 - 3 dr) / u(x0) = 1.06 in that standing wave) and a
-            # progressive wave enters 3 dr early. In two-way coupling the wave model ends
-            # at x0 and its end node carries SPH's own feedback: sampling it there closes a
-            # loop with no lag, which is unstable; such scenes ask at the centre
-            # (sph.buffer_drive_at = "centre").
-            xb = p.x0 if cfg.buffer_drive_at == "face" else p.x0 - 0.5 * z.D
-            self.drive = Drive(profile_points(z.bed(xb), p.z1 + p.dr, p.dr), z.bed(xb))
-            self.boundary_x = np.full(self.drive.z.size, xb)
-        if p.right == "outlet":
-            level = cfg.outlet_level
-            if level is None:
-                level = self._initial_level(p.x1, -1)
-            driven = cfg.outlet_mode == "driven"
-            self.zones.append(Zone("outlet", p.x1, -1, cfg.outlet_layers, p.dr, self.bed_x,
-                                   self.bed_z, g.z_ref, p.z1, not driven,
-                                   DENSITY_MODES[cfg.outlet_density], level))
-            if driven and abs(self.zones[-1].bed(p.x1) - self.drive.z_bed) > 1e-9:
-                raise ValueError("sph.outlet_mode='driven': the bed must be at the same level "
-                                 "at both ends (one profile drives both)")
-        for z in self.zones:
+        self.driven = self._make_inlet(solver.geometry.z_ref) if p.left == "open" else None
+        zones = [z for z in (self.driven, self._make_outlet(solver.geometry.z_ref)) if z]
+        for z in zones:
             z.level_ref = z.level
             z.u_mean = math.nan
         # an MPI rank keeps the zones of its slab (the inlet on the first, the outlet on
         # the last); the driving data and the damping zone are every rank's
-        self.zone_names = [z.name for z in self.zones]
-        self.zones = [z for z in self.zones if solver.owns_x(z.x_in)]
+        self.zone_names = [z.name for z in zones]
+        self.zones: list[Zone] = [z for z in zones if solver.owns_x(z.x_in)]
         if self.driven not in self.zones:
             self.driven = None
-        self.damping = None
-        if cfg.damping_length > 0:
-            zb = float(K.bed_at(p.x1, self.bed_x, self.bed_z))
-            depth = max(-zb, p.dr)
-            sigma = cfg.damping_sigma
-            if sigma is None:
-                sigma = 3.0 * math.sqrt(self.g / depth) if self.g > 0 else 3.0
-            self.damping = (p.x1 - cfg.damping_length, cfg.damping_length, sigma)
+        self.damping = self._make_damping()
+        self._allocate()
+        self.acc_t0 = solver.t
+        self._fill_initial()
+
+    def _make_inlet(self, z_ref: float) -> Zone:
+        """The driven buffer on [x0 - D, x0] and the profile points of its driving data."""
+        p, cfg = self.p, self.cfg
+        level = self._initial_level(p.x0, +1)
+        z = Zone("inlet", p.x0, +1, cfg.buffer_layers, p.dr, self.bed_x, self.bed_z, z_ref,
+                 p.z1, False, DENSITY_MODES[cfg.buffer_density], level)
+        # The driving state is asked at the buffer's inner face x0 by default: the buffer
+        # moves as one piston, so the volume flux into the fluid is its velocity times the
+        # column at x0, which must be the continuum's flux *there*. Sampled at the centre
+        # (x0 - D/2), a short closed tank filled through the buffer rises 6 % too high
+        # (u(x0 - 3 dr) / u(x0) = 1.06 in that standing wave) and a progressive wave enters
+        # 3 dr early. In two-way coupling the wave model ends at x0 and its end node
+        # carries SPH's own feedback: sampling it there closes a loop with no lag, which is
+        # unstable; such scenes ask at the centre (sph.buffer_drive_at = "centre").
+        xb = p.x0 if cfg.buffer_drive_at == "face" else p.x0 - 0.5 * z.D
+        self.drive = Drive(profile_points(z.bed(xb), p.z1 + p.dr, p.dr), z.bed(xb))
+        self.boundary_x = np.full(self.drive.z.size, xb)
+        return z
+
+    def _make_outlet(self, z_ref: float) -> Zone | None:
+        """The outlet buffer on [x1, x1 + D_out] (passive, or driven by the inlet's data)."""
+        p, cfg = self.p, self.cfg
+        if p.right != "outlet":
+            return None
+        level = cfg.outlet_level
+        if level is None:
+            level = self._initial_level(p.x1, -1)
+        driven = cfg.outlet_mode == "driven"
+        z = Zone("outlet", p.x1, -1, cfg.outlet_layers, p.dr, self.bed_x, self.bed_z, z_ref,
+                 p.z1, not driven, DENSITY_MODES[cfg.outlet_density], level)
+        if driven and abs(z.bed(p.x1) - self.drive.z_bed) > 1e-9:
+            raise ValueError("sph.outlet_mode='driven': the bed must be at the same level "
+                             "at both ends (one profile drives both)")
+        return z
+
+    def _make_damping(self) -> tuple[float, float, float] | None:
+        """(start x, length, sigma) of the velocity relaxation before x1, or None."""
+        p, cfg = self.p, self.cfg
+        if cfg.damping_length <= 0:
+            return None
+        zb = float(K.bed_at(p.x1, self.bed_x, self.bed_z))
+        depth = max(-zb, p.dr)
+        sigma = cfg.damping_sigma
+        if sigma is None:
+            sigma = 3.0 * math.sqrt(self.g / depth) if self.g > 0 else 3.0
+        return (p.x1 - cfg.damping_length, cfg.damping_length, sigma)
+
+    def _allocate(self) -> None:
         cap = self.store.capacity
         self.flags = np.zeros(cap, dtype=np.int8)
         self.mask = np.zeros(cap, dtype=np.bool_)
@@ -130,9 +159,7 @@ class OpenBoundary:
         self.timing = {"before_s": 0.0, "drift_s": 0.0, "after_s": 0.0, "steps": 0}
         # returned state: sums over the window of dt * (eta, eta_surface, u_alpha), dt
         self.acc = np.zeros(4)
-        self.acc_t0 = solver.t
         self.last_state = None
-        self._fill_initial()
 
     # -- set-up ----------------------------------------------------------------------
     def _initial_level(self, x_in: float, sgn: int) -> float:
@@ -187,16 +214,30 @@ class OpenBoundary:
 
     # -- hooks -----------------------------------------------------------------------
     def before_step(self, t: float, dt: float) -> None:
+        """Steps 1-5 of the module doc for the step t -> t + dt (state at t, neighbour
+        lists of the current positions)."""
         t0 = time.perf_counter()
-        s = self.store
-        n = s.n_owned
+        n = self.store.n_owned
         self._resize()
-        levels = []
-        driven = [z for z in self.zones if not z.passive]
+        self._set_levels(t, dt, n)
+        cg, occ = self._hole_bundles()
+        self._buffer_state(n, cg)                               # 1.
+        self._classify(n)                                       # 2.
+        made, n_out = self._refill(n, cg, occ)                  # 3.
+        self._apply(n, made, n_out)                             # 4.
+        self._drive_buffer(t, dt)                               # 5.
+        self.timing["before_s"] += time.perf_counter() - t0
+
+    def _driven_zones(self) -> list[Zone]:
+        return [z for z in self.zones if not z.passive]
+
+    def _set_levels(self, t: float, dt: float, n: int) -> None:
+        """Driven zones take eta(t) (and the ledger this step's imposed flux); an absorbing
+        outlet's level follows its column's velocity."""
         if self.drive is not None:
             self.drive.covers(t, t + dt)
             lv = self.drive.at(t)
-            for zone in driven:
+            for zone in self._driven_zones():
                 zone.level = lv
             if self.cfg.buffer_flux_control == "ledger":
                 d = self.drive
@@ -206,43 +247,64 @@ class OpenBoundary:
         for zone in self.zones:
             if zone.passive and self.cfg.outlet_absorb_time > 0:
                 self._absorb(zone, n, dt)
-        grid, cstart, order = self.search.grid_params, self.search.cell_start, self.search.order
-        nbr_start, nbr_j = self.search.nbr_start, self.search.nbr_j
+
+    def _hole_bundles(self) -> tuple[CellGrid, Occupancy]:
+        s, sr = self.store, self.search
+        return (CellGrid(sr.grid_params, sr.cell_start, sr.order),
+                Occupancy(s.kind, s["x"], s["z"], self.flags))
+
+    def _buffer_state(self, n: int, cg: CellGrid) -> None:
+        s = self.store
+        f = BufferFields(s.kind, s["x"], s["z"], s["m"], s["rho"], s["p"], s["u"], s["w"])
+        col = Column(self.rho0, self.B, self.xi, self.g)
+        for zone in self.zones:
+            K.buffer_state(n, f, cg, zone_geom(zone), col, zone.density_mode, zone.passive,
+                           self.h)
+
+    def _classify(self, n: int) -> None:
+        s, sr = self.store, self.search
         K.clear_flags(n, self.flags)
-        x, z, kind, m, rho = s["x"], s["z"], s.kind, s["m"], s["rho"]
         dmin2 = (self.cfg.buffer_min_spacing * self.dr) ** 2
         for zone in self.zones:
-            K.buffer_state(n, kind, x, z, m, rho, s["p"], s["u"], s["w"], grid, cstart, order,
-                           zone.x_in, zone.sgn, zone.D, zone.density_mode, zone.passive,
-                           zone.level, self.rho0, self.B, self.xi, self.g, self.h)
-        for zone in self.zones:
-            K.classify(n, kind, s.ids, x, z, nbr_start, nbr_j, self.flags, zone.x_in,
-                       zone.sgn, zone.D, zone.level, dmin2)
-        tau2 = (self.cfg.buffer_hole * self.dr) ** 2
-        tau2_t = (self.cfg.translation_hole * self.dr) ** 2
+            K.classify(n, s.kind, s.ids, s["x"], s["z"], sr.nbr_start, sr.nbr_j, self.flags,
+                       zone.x_in, zone.sgn, zone.D, zone.level, dmin2)
+
+    def _refill(self, n: int, cg: CellGrid, occ: Occupancy) -> tuple[list, int]:
+        """The positions of the new buffer particles of every zone (eq. 11, and the
+        ledger's), in ``out_x/out_z``: returns [(zone, first, end, translated, lattice)]
+        and their count."""
+        s = self.store
+        radii = HoleRadii(0.45 * self.dr, (self.cfg.translation_hole * self.dr) ** 2,
+                          (self.cfg.buffer_hole * self.dr) ** 2)
+        bed = Bed(self.bed_x, self.bed_z)
+        made = []
         n_out = 0
         for zone in self.zones:
             zone.stats[:] = 0.0
             zone.ensure_candidates(zone.site_x.size + 64)
-            nc = K.collect(n, kind, x, z, m, self.flags, zone.x_in, zone.sgn, zone.D,
-                           zone.stats, zone.cand_x, zone.cand_z)
+            nc = K.collect(n, s.kind, s["x"], s["z"], s["m"], self.flags, zone.x_in, zone.sgn,
+                           zone.D, zone.stats, zone.cand_x, zone.cand_z)
             if n_out + nc + zone.site_x.size > self.out_x.size:
                 self._grow_out(n_out + nc + zone.site_x.size)
             n0 = n_out
-            n_out, a_t, a_l = K.fill_holes(zone.cand_x, zone.cand_z, nc, zone.site_x,
-                                           zone.site_z, grid, cstart, order, kind, x, z,
-                                           self.flags, zone.x_in, zone.sgn, zone.D,
-                                           zone.level, self.bed_x, self.bed_z,
-                                           0.45 * self.dr, tau2_t, tau2, self.out_x,
-                                           self.out_z, n0)
+            n_out, a_t, a_l = K.fill_holes(Candidates(zone.cand_x, zone.cand_z, nc),
+                                           Sites(zone.site_x, zone.site_z), cg, occ,
+                                           zone_geom(zone), bed, radii,
+                                           Created(self.out_x, self.out_z), n0)
             if self.cfg.buffer_flux_control == "ledger" and not zone.passive:
-                n_out, a_c = self._control(zone, n, n0, n_out)
+                n_out, a_c = self._control(zone, n, n0, n_out, cg, occ)
                 a_l += a_c
-            levels.append((zone, n0, n_out, a_t, a_l))
+            made.append((zone, n0, n_out, a_t, a_l))
+        return made, n_out
+
+    def _apply(self, n: int, made: list, n_out: int) -> None:
+        """One compaction (the flagged deletions) and one append (the new rows, initialised
+        hydrostatic of their zone's level); the counters."""
+        s = self.store
         # ghost rows (an MPI run's halo) go before rows are deleted or appended; the
         # solver's neighbour pass after the drift brings them back
         s.n, s.n_halo = n, 0
-        ndel = K.apply_kinds(n, self.flags, kind, self.mask)
+        ndel = K.apply_kinds(n, self.flags, s.kind, self.mask)
         if ndel:
             s.remove(self.mask)
             self.solver.deleted += ndel
@@ -251,7 +313,7 @@ class OpenBoundary:
         if n_out:
             s.add(BUFFER, x=self.out_x[:n_out], z=self.out_z[:n_out])
             self._resize()
-        for zone, a, b, a_t, a_l in levels:
+        for zone, a, b, a_t, a_l in made:
             mt = ml = 0.0
             if b > a:
                 K.init_new(base + a, base + b, s["z"], s["rho"], s["p"], s["m"], zone.level,
@@ -260,6 +322,12 @@ class OpenBoundary:
                 mt = float(mm[base + a: base + a + a_t].sum())
                 ml = float(mm[base + a + a_t: base + b].sum())
             zone.add_step(a_t, a_l, mt, ml)
+
+    def _drive_buffer(self, t: float, dt: float) -> None:
+        """The driven buffers' velocity at t + dt/2 and, buffer_motion = "rows", the rows
+        they are held on."""
+        s = self.store
+        driven = self._driven_zones()
         if self.drive is not None:
             self.drive.at(t + 0.5 * dt)
             zp = self.drive.z
@@ -273,7 +341,6 @@ class OpenBoundary:
                 self.n_rows = K.mark_rows(s.n_owned, s.kind, s["x"], s["z"], zone.x_in,
                                           zone.sgn, zone.D, self.rows, self.rows_z,
                                           self.n_rows)
-        self.timing["before_s"] += time.perf_counter() - t0
 
     def after_drift(self) -> None:
         """``buffer_motion = "rows"``: the driven buffer moved with u only. Its particles
@@ -286,7 +353,8 @@ class OpenBoundary:
             K.restore_rows(self.n_rows, self.rows, self.rows_z, self.store["z"])
             self.timing["drift_s"] += time.perf_counter() - t0
 
-    def _control(self, zone: Zone, n: int, n0: int, n_out: int) -> tuple[int, int]:
+    def _control(self, zone: Zone, n: int, n0: int, n_out: int, cg: CellGrid,
+                 occ: Occupancy) -> tuple[int, int]:
         """Mass-flux control of a driven buffer (``sph.buffer_flux_control = "ledger"``).
 
         The ledger is the mass the imposed profile carried into the fluid through x_in
@@ -327,10 +395,8 @@ class OpenBoundary:
         zone.ledger += zone.sgn * self.q_step
         if delta >= LEDGER_ACT:
             c2 = (self.cfg.translation_hole * self.dr) ** 2
-            sr = self.search
-            q = K.best_site(zone.site_x, zone.site_z, sr.grid_params, sr.cell_start, sr.order,
-                            s.kind, s["x"], s["z"], self.flags, zone.level, self.out_x,
-                            self.out_z, n_out, c2)
+            q = K.best_site(Sites(zone.site_x, zone.site_z), cg, occ, zone.level,
+                            Created(self.out_x, self.out_z), n_out, c2)
             if q >= 0:
                 if n_out + 1 > self.out_x.size:
                     self._grow_out(n_out + 1)
@@ -399,10 +465,11 @@ class OpenBoundary:
         # no driving data yet: no step has run, the fluid is at rest (u = 0 at any level)
         at_rest = math.isnan(ratio)
         z_alpha = -(-0.5 if at_rest else ratio) * zb  # z_alpha / h times h = -zb
+        sr = self.search
         zs, ua = K.surface_and_velocity(xm, zb, self.z_top + self.h, 0.25 * self.dr, z_alpha,
-                                        self.search.grid_params, self.search.cell_start,
-                                        self.search.order, s.kind, s["x"], s["z"], s["m"],
-                                        s["rho"], s["u"], self.h)
+                                        CellGrid(sr.grid_params, sr.cell_start, sr.order),
+                                        PointFields(s.kind, s["x"], s["z"], s["m"], s["rho"]),
+                                        s["u"], self.h)
         return float(eta), float(zs), 0.0 if at_rest else float(ua)
 
     def interface_state(self) -> dict[str, float]:

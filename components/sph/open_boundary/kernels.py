@@ -1,4 +1,4 @@
-"""Numba kernels of the open boundary (plain arrays in, preallocated arrays out).
+"""Numba kernels of the open boundary (arrays and bundles in, preallocated arrays out).
 
 A buffer zone is described by its inner edge ``x_in`` (the interface with the fluid), its
 side ``sgn`` (+1: buffer on the left, x < x_in; -1: on the right, x > x_in) and its
@@ -9,6 +9,10 @@ Flags (bits, one int8 per particle, shared by all zones in a step):
 ``DELETE`` with its reason ``OUTER`` (crossed the outer edge X_min), ``SURFACE`` (above the
 imposed surface) or ``THIN`` (closer than the minimum spacing to another particle), and
 ``TO_BUFFER`` (fluid entering the buffer) / ``TO_FLUID`` (buffer particle crossing x_in).
+
+Bundles (``bundles.py`` here and ``components/sph/bundles.py``): ``cg`` a ``CellGrid`` (the
+neighbour search's cell grid), ``pf`` a ``PointFields``, ``zone`` a ``ZoneGeom``, ``col`` a
+``Column``, ``occ`` an ``Occupancy``.
 """
 
 from __future__ import annotations
@@ -18,9 +22,10 @@ import math
 import numpy as np
 from numba import njit, prange
 
+from ..bundles import PointFields
 from ..eos import density_of
 from ..free_surface import first_crossing_above_wet
-from ..point_sums import kernel_moments
+from ..point_sums import point_moments
 
 DELETE, TO_BUFFER, TO_FLUID, OUTER, SURFACE, THIN = 1, 2, 4, 8, 16, 32
 # stats slots (per zone, per step, summed into the window by the caller)
@@ -44,12 +49,10 @@ def bed_at(xv, bed_x, bed_z):
 
 
 @njit(cache=True, inline="always")
-def shepard(px, pz, grid, cell_start, order, kind, x, z, m, rho, f, kind_min, kind_max, h):
+def shepard(px, pz, cg, pf, f, kind_min, kind_max, h):
     """(sum V W f, sum V W) over particles with kind_min <= kind <= kind_max, kind != 1."""
-    sw, _, _, _, _, _, sf, _, _, _, _, _, _ = kernel_moments(
-        px, pz, grid, cell_start, order, kind, x, z, m, rho, f, f, f, kind_min, kind_max, 0, 0,
-        h)
-    return sf, sw
+    mo = point_moments(px, pz, cg, pf, f, f, f, kind_min, kind_max, 0, 0, h)
+    return mo.a0, mo.s
 
 
 @njit(cache=True, inline="always")
@@ -60,14 +63,26 @@ def hydrostatic(zv, level, rho0, B, xi, g):
 
 
 @njit(cache=True, parallel=True, nogil=True)
-def buffer_state(n, kind, x, z, m, rho, p, u, w, grid, cell_start, order, x_in, sgn, D,
-                 density_mode, passive, level, rho0, B, xi, g, h):
-    """Density/pressure (and, for a passive zone, velocity) of the zone's buffer particles.
+def buffer_state(n, f, cg, zone, col, density_mode, passive, h):
+    """Density/pressure (and, for a passive zone, velocity) of the zone's buffer particles
+    (``f`` a ``BufferFields``: p, rho and, passive, u, w are written).
 
-    density_mode 0: hydrostatic of ``level``; 1: the fluid pressure at the mirror point
-    (2 x_in - x, z) (Shepard over fluid), hydrostatic where the mirror point is dry.
+    density_mode 0: hydrostatic of ``zone.level``; 1: the fluid pressure at the mirror
+    point (2 x_in - x, z) (Shepard over fluid), hydrostatic where the mirror point is dry.
     A passive zone takes u, w from the mirror point too (zero-gradient outlet).
     """
+    kind = f.kind
+    x = f.x
+    z = f.z
+    rho = f.rho
+    p = f.p
+    u = f.u
+    w = f.w
+    pf = PointFields(f.kind, f.x, f.z, f.m, f.rho)
+    x_in = zone.x_in
+    sgn = zone.sgn
+    D = zone.D
+    level = zone.level
     for i in prange(n):
         if kind[i] != 2:
             continue
@@ -75,18 +90,18 @@ def buffer_state(n, kind, x, z, m, rho, p, u, w, grid, cell_start, order, x_in, 
         if s <= 0.0 or s > D:
             continue
         xm = 2.0 * x_in - x[i]
-        ph, rh = hydrostatic(z[i], level, rho0, B, xi, g)
+        ph, rh = hydrostatic(z[i], level, col.rho0, col.B, col.xi, col.g)
         if density_mode == 1 or passive:
             # fluid sums of 1, p, u, w at the mirror point in one pass over the cells
-            sw, _, _, _, _, _, sp, _, _, su, _, _, sv = kernel_moments(
-                xm, z[i], grid, cell_start, order, kind, x, z, m, rho, p, u, w, 0, 0, 0, 0, h)
+            mo = point_moments(xm, z[i], cg, pf, p, u, w, 0, 0, 0, 0, h)
+            sw = mo.s
             ok = sw > 0.3
             if density_mode == 1 and ok:
-                ph = sp / sw
-                rh = density_of(ph, rho0, B, xi)
+                ph = mo.a0 / sw
+                rh = density_of(ph, col.rho0, col.B, col.xi)
             if passive and ok:
-                u[i] = su / sw
-                w[i] = sv / sw
+                u[i] = mo.b0 / sw
+                w[i] = mo.c0 / sw
         p[i] = ph
         rho[i] = rh
 
@@ -165,9 +180,16 @@ def collect(n, kind, x, z, m, flags, x_in, sgn, D, stats, cand_x, cand_z):
 
 
 @njit(cache=True)
-def _nearest2(px, pz, grid, cell_start, order, kind, x, z, flags, d2, stop2):
+def _nearest2(px, pz, cg, occ, d2, stop2):
     """min(d2, squared distance from (px, pz) to the nearest surviving non-wall particle in
     the 3 x 3 cells around it); returns as soon as the value falls below ``stop2``."""
+    grid = cg.grid
+    cell_start = cg.cell_start
+    order = cg.cell_order
+    kind = occ.kind
+    x = occ.x
+    z = occ.z
+    flags = occ.flags
     x0, z0, cs, ncx, ncz = grid[0], grid[1], grid[2], int(grid[3]), int(grid[4])
     cx = int(math.floor((px - x0) / cs))
     cz = int(math.floor((pz - z0) / cs))
@@ -193,25 +215,39 @@ def _nearest2(px, pz, grid, cell_start, order, kind, x, z, flags, d2, stop2):
 
 
 @njit(cache=True)
-def _free(px, pz, grid, cell_start, order, kind, x, z, flags, tau2):
+def _free(px, pz, cg, occ, tau2):
     """True when no surviving non-wall particle lies within sqrt(tau2) of (px, pz)."""
-    return _nearest2(px, pz, grid, cell_start, order, kind, x, z, flags, tau2, tau2) >= tau2
+    return _nearest2(px, pz, cg, occ, tau2, tau2) >= tau2
 
 
 @njit(cache=True)
-def fill_holes(cand_x, cand_z, n_cand, site_x, site_z, grid, cell_start, order, kind, x, z,
-               flags, x_in, sgn, D, level, bed_x, bed_z, zmin_bed, tau2_t, tau2, out_x, out_z,
-               n_out):
+def fill_holes(cand, sites, cg, occ, zone, bed, radii, out, n_out):
     """Eq. (11): create at translated candidates, then lattice sites, that are holes (eq. 10).
 
-    A candidate is accepted when it lies in the buffer (0 < s <= D), below the imposed
-    surface ``level``, at least ``zmin_bed`` above the bed, and no surviving particle nor
-    an already accepted candidate lies within sqrt(tau2_t) (translations, ~dr/sqrt 2: a
-    particle leaving the buffer is replaced unless its copy would fall where a full
-    lattice already has a particle) or sqrt(tau2) (lattice sites: the hole radius).
-    Appends to out_x/out_z from ``n_out``; returns (new n_out, accepted translated,
-    accepted lattice).
+    A candidate (``cand`` a ``Candidates``, ``sites`` a ``Sites``) is accepted when it lies
+    in the buffer (0 < s <= D), below the imposed surface ``zone.level``, at least
+    ``radii.zmin_bed`` above the bed, and no surviving particle nor an already accepted
+    candidate lies within sqrt(tau2_t) (translations, ~dr/sqrt 2: a particle leaving the
+    buffer is replaced unless its copy would fall where a full lattice already has a
+    particle) or sqrt(tau2) (lattice sites: the hole radius). Appends to ``out`` (a
+    ``Created``) from ``n_out``; returns (new n_out, accepted translated, accepted lattice).
     """
+    cand_x = cand.cand_x
+    cand_z = cand.cand_z
+    n_cand = cand.n
+    site_x = sites.site_x
+    site_z = sites.site_z
+    out_x = out.out_x
+    out_z = out.out_z
+    bed_x = bed.bed_x
+    bed_z = bed.bed_z
+    x_in = zone.x_in
+    sgn = zone.sgn
+    D = zone.D
+    level = zone.level
+    zmin_bed = radii.zmin_bed
+    tau2_t = radii.tau2_t
+    tau2 = radii.tau2
     a_t = 0
     a_l = 0
     total = n_cand + site_x.size
@@ -230,7 +266,7 @@ def fill_holes(cand_x, cand_z, n_cand, site_x, site_z, grid, cell_start, order, 
         if n_out >= out_x.size:
             break
         r2 = tau2_t if c < n_cand else tau2
-        ok = _free(px, pz, grid, cell_start, order, kind, x, z, flags, r2)
+        ok = _free(px, pz, cg, occ, r2)
         if ok:
             for q in range(n_out):
                 ex = out_x[q] - px
@@ -377,11 +413,15 @@ def site_target(site_x, site_z, x_in, sgn, D, dr, level):
 
 
 @njit(cache=True)
-def best_site(site_x, site_z, grid, cell_start, order, kind, x, z, flags, level, out_x,
-              out_z, n_out, c2min):
+def best_site(sites, cg, occ, level, out, n_out, c2min):
     """Index of the lattice site below ``level`` farthest from every surviving particle
-    and created row, or -1 when none is farther than sqrt(c2min)."""
-    cs = grid[2]
+    and created row (the first ``n_out`` of ``out``), or -1 when none is farther than
+    sqrt(c2min)."""
+    site_x = sites.site_x
+    site_z = sites.site_z
+    out_x = out.out_x
+    out_z = out.out_z
+    cs = cg.grid[2]
     best = -1
     bd = c2min
     for q in range(site_x.size):
@@ -395,7 +435,7 @@ def best_site(site_x, site_z, grid, cell_start, order, kind, x, z, flags, level,
             ez = out_z[r] - pz
             d2 = min(d2, ex * ex + ez * ez)
         # stop once this site cannot beat the best so far
-        d2 = _nearest2(px, pz, grid, cell_start, order, kind, x, z, flags, d2, bd)
+        d2 = _nearest2(px, pz, cg, occ, d2, bd)
         if d2 > bd:
             bd = d2
             best = q
@@ -478,11 +518,10 @@ def column_height(n, kind, x, z, x_in, sgn, width, bed_x, bed_z):
 
 
 @njit(cache=True)
-def surface_and_velocity(px, zb, z_top, dz, z_alpha, grid, cell_start, order, kind, x, z, m,
-                         rho, u, h):
+def surface_and_velocity(px, zb, z_top, dz, z_alpha, cg, pf, u, h):
     """The surface of the column standing on the bed at px (first_crossing_above_wet of
     the fluid fraction sampled every dz from zb + dz/2 to z_top) and u(px, z_alpha)."""
-    su, sw = shepard(px, z_alpha, grid, cell_start, order, kind, x, z, m, rho, u, 0, 2, h)
+    su, sw = shepard(px, z_alpha, cg, pf, u, 0, 2, h)
     ua = su / sw if sw > 0.0 else np.nan
     k = 0
     zq = zb + 0.5 * dz
@@ -494,7 +533,7 @@ def surface_and_velocity(px, zb, z_top, dz, z_alpha, grid, cell_start, order, ki
     zq = zb + 0.5 * dz
     for i in range(k):
         zs[i] = zq
-        _, cs[i] = shepard(px, zq, grid, cell_start, order, kind, x, z, m, rho, u, 0, 2, h)
+        _, cs[i] = shepard(px, zq, cg, pf, u, 0, 2, h)
         zq += dz
     return first_crossing_above_wet(zs, cs, dz, zb), ua
 

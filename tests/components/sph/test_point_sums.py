@@ -1,6 +1,5 @@
-"""point_sums.point_moments (the cell-list loop behind Shepard/MLS point queries) and its
-positional form kernel_moments against a brute-force sum over every particle with the
-Wendland C2 formula written out here."""
+"""point_sums.point_moments (the cell-list loop behind Shepard/MLS point queries) against a
+brute-force sum over every particle with the Wendland C2 formula written out here."""
 
 from __future__ import annotations
 
@@ -11,7 +10,7 @@ import pytest
 
 from components.sph.bundles import CellGrid, PointFields
 from components.sph.neighbours import NeighbourSearch
-from components.sph.point_sums import kernel_moments, point_moments
+from components.sph.point_sums import point_moments
 
 
 def wendland(r: np.ndarray, h: float) -> np.ndarray:
@@ -21,8 +20,8 @@ def wendland(r: np.ndarray, h: float) -> np.ndarray:
 
 @pytest.mark.parametrize("kind_lo, kind_hi, walls, linear", [
     (0, 2, 0, 1), (0, 2, 1, 0), (0, 0, 0, 1), (2, 2, 0, 0), (0, 2, 1, 1)])
-def test_kernel_moments_match_brute_force(kind_lo: int, kind_hi: int, walls: int,
-                                          linear: int) -> None:
+def test_point_moments_match_brute_force(kind_lo: int, kind_hi: int, walls: int,
+                                         linear: int) -> None:
     rng = np.random.default_rng(3)
     n, h = 400, 0.05
     x = rng.uniform(0.0, 1.0, n)
@@ -37,9 +36,6 @@ def test_kernel_moments_match_brute_force(kind_lo: int, kind_hi: int, walls: int
         got = point_moments(px, pz, CellGrid(search.grid_params, search.cell_start,
                                              search.order), PointFields(kind, x, z, m, rho),
                             fa, fb, fc, kind_lo, kind_hi, walls, linear, h)
-        flat = kernel_moments(px, pz, search.grid_params, search.cell_start, search.order,
-                              kind, x, z, m, rho, fa, fb, fc, kind_lo, kind_hi, walls, linear, h)
-        assert tuple(flat) == tuple(got)
         ex, ez = x - px, z - pz
         sel = (kind >= kind_lo) & (kind <= kind_hi) & ((kind != 1) | (walls != 0))
         vw = np.where(sel, wendland(np.hypot(ex, ez), h) * m / rho, 0.0)
