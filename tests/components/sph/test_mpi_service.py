@@ -189,10 +189,11 @@ def test_registered_by_name_over_curve(mpiexec_fixture, tmp_path, monkeypatch):
 
 
 def test_cli_coupled_run_with_sph_ranks_2(mpiexec_fixture, tmp_path):
-    """`wavecouple run --sph-ranks 2` end to end on the coupled demo (the wave enters SPH
-    through the open boundary on rank 0): the gauges, step and particle counts are the
-    serial run's (the ranks do its arithmetic; rounding only), the snapshots are gathered
-    to rank 0 with every particle."""
+    """`wavecouple run --sph-ranks 2` end to end on the coupled demo: the wave enters SPH
+    through the open boundary on rank 0 and the run completes; the snapshots are gathered
+    to rank 0 with every particle. (That 2 ranks give the serial numbers through the open
+    boundary is test_mpi_open_boundary.py's; on this scene, 4 s, the gauges agreed to
+    1.5e-10 m: docs/results.md section 5.)"""
     import json
     import subprocess
     import sys
@@ -202,29 +203,21 @@ def test_cli_coupled_run_with_sph_ranks_2(mpiexec_fixture, tmp_path):
 
     root = Path(__file__).resolve().parents[3]
     exe = Path(sys.executable).parent / "wavecouple"
-
-    def run(name, *extra):
-        out = tmp_path / name
-        r = subprocess.run([str(exe), "run", str(root / "configs" / "demo.toml"), "--out",
-                            str(out), "--threads", "1", "--set", "sph.dr=0.04", "--set",
-                            "scene.duration=2.5", *extra],
-                           capture_output=True, text=True, timeout=600, cwd=tmp_path)
-        assert r.returncode == 0, r.stdout[-1500:] + r.stderr[-1500:]
-        lines = [ln for ln in (out / "gauges.csv").read_text().splitlines()
-                 if not ln.startswith("#")]
-        gauges = np.array([[float(v) for v in ln.split(",")] for ln in lines[1:]])
-        return out, json.loads((out / "summary.json").read_text()), gauges
-
-    out, two, g2 = run("two", "--sph-ranks", "2")
-    _, one, g1 = run("one")
-    assert two["status"] == one["status"] == "completed"
-    d2, d1 = two["diagnostics"]["sph"], one["diagnostics"]["sph"]
-    assert d2["mpi"]["ranks"] == 2
-    assert d1["created"] > 0                      # the wave came in through the buffer
-    assert two["sph_steps"] == one["sph_steps"]
-    assert two["sph_particles"] == one["sph_particles"]
-    assert (d2["created"], d2["deleted"]) == (d1["created"], d1["deleted"])
-    assert g2.shape == g1.shape
-    np.testing.assert_allclose(g2, g1, rtol=0, atol=1e-8)   # m; 4 s at dr 0.02: 1.5e-10
+    out = tmp_path / "two"
+    r = subprocess.run([str(exe), "run", str(root / "configs" / "demo.toml"), "--out", str(out),
+                        "--threads", "1", "--set", "sph.dr=0.04", "--set",
+                        "scene.duration=2.5", "--sph-ranks", "2"],
+                       capture_output=True, text=True, timeout=600, cwd=tmp_path)
+    assert r.returncode == 0, r.stdout[-1500:] + r.stderr[-1500:]
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["status"] == "completed"
+    d = summary["diagnostics"]["sph"]
+    assert d["mpi"]["ranks"] == 2 and min(f for f, _ in d["mpi"]["owned_by_rank"]) > 100
+    assert d["created"] > 0                          # the wave came in through the buffer
+    assert d["open_boundary"]["inlet"]["total"]["to_fluid"] > 0
+    lines = [ln for ln in (out / "gauges.csv").read_text().splitlines()
+             if not ln.startswith("#")]
+    gauges = np.array([[float(v) for v in ln.split(",")] for ln in lines[1:]])
+    assert gauges.shape[0] == 126 and np.all(np.isfinite(gauges))   # every window, t = 0
     last = sorted((out / "sph").glob("fluid_*.vtu"))[-1]
-    assert meshio.read(last).points.shape[0] == d2["n_active"]
+    assert meshio.read(last).points.shape[0] == d["n_active"]
