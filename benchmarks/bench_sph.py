@@ -181,44 +181,21 @@ def profile(dr: float, threads: int, nsteps: int = 50) -> dict:
     """Per-stage time of a step (ms) and the fused vs separate force units, one process."""
     import numba
     import numpy as np
+    from profile_sph_step import Timer, timed_step
 
     import components.sph.scheme as sch
     from components.sph.params import params_from_scene
     from components.sph.solver import Solver
-    from components.sph.units import invoke
 
     numba.set_num_threads(threads)
     s = Solver(params_from_scene(dam_break_scene(dr)))
     for _ in range(10):
         s.step(s.dt)
-    T: dict[str, float] = {}
-
-    def tm(name, f, *args):
-        t = time.perf_counter()
-        f(*args)
-        T[name] = T.get(name, 0.0) + time.perf_counter() - t
-
+    tm = Timer(clock=time.perf_counter)
     sc = s.scheme
     t0 = time.perf_counter()
     for _ in range(nsteps):
-        dt = s.dt
-        tm("kicks", s.integ.kicks_predict, dt)
-        tm("drift", s.integ.drift, dt)
-        s.t += dt
-        s.step_count += 1
-        tm("neighbours", s._neighbours)
-        sc._bind()
-        n = s.store.n
-        pairs = s.search.pairs()
-        for stage in ("state", "walls", "forces", "post"):
-            if stage == "forces":
-                for r in sc.accumulators:
-                    tm("zero", sch.zero_rows, n, s.store[r])
-            for u, args, fn in sc._bound[stage]:
-                tm(u.name, invoke, u, n, pairs, args, fn)
-        tm("kicks", s.integ.kicks_correct, dt)
-        tm("dt", lambda: setattr(s, "dt", s.integ.next_dt()))
-        tm("guard", s.guard.check, s.store, s.t, s.step_count, s.dt)
+        timed_step(s, s.dt, tm)
     total = time.perf_counter() - t0
     unfused = sch.Scheme(s.p, s.store, s.search, fuse=False)
     tf, tu = [], []
@@ -231,8 +208,8 @@ def profile(dr: float, threads: int, nsteps: int = 50) -> dict:
         tu.append(time.perf_counter() - t)
     return {"particles": s.store.n, "threads": threads, "ms_per_step": total / nsteps * 1e3,
             "pstep_per_s": s.store.n * nsteps / total,
-            "ms": {k: round(v / nsteps * 1e3, 3) for k, v in sorted(T.items(),
-                                                                      key=lambda kv: -kv[1])},
+            "ms": {k: round(v / nsteps, 3) for k, v in sorted(tm.ms.items(),
+                                                                key=lambda kv: -kv[1])},
             "evaluate_ms_fused_median": float(np.median(tf)) * 1e3,
             "evaluate_ms_unfused_median": float(np.median(tu)) * 1e3,
             "load_avg": os.getloadavg()}

@@ -29,18 +29,23 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 
 class Timer:
-    def __init__(self) -> None:
+    """Milliseconds per stage name, summed over calls, by ``clock`` (default: this
+    thread's CPU time)."""
+
+    def __init__(self, clock=time.thread_time) -> None:
+        self.clock = clock
         self.ms: dict[str, float] = {}
 
     def __call__(self, name: str, f, *args):
-        t = time.thread_time()
+        t = self.clock()
         out = f(*args)
-        self.ms[name] = self.ms.get(name, 0.0) + (time.thread_time() - t) * 1e3
+        self.ms[name] = self.ms.get(name, 0.0) + (self.clock() - t) * 1e3
         return out
 
 
 def timed_step(s, dt: float, tm: Timer) -> None:
-    """Solver.step with every stage timed (the same calls in the same order)."""
+    """Solver.step with every stage timed (the same calls in the same order; "dt" is the
+    next step's dt and the stability guard)."""
     import components.sph.scheme as sch
     from components.sph.units import invoke
 
