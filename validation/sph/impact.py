@@ -176,6 +176,9 @@ def report(runs: list[Path], figure: Path | None = None, window_s: float = SMOOT
         last = rows[-3:]
         out["convergence"] = {q: richardson([row[q] for row in last], 2.0)
                               for q in ("peak", "impulse", "arrival", "plateau")}
+        for g in sorted(set.intersection(*(set(row["front"]) for row in last))):
+            out["convergence"][f"front {g}"] = richardson([row["front"][g] for row in last],
+                                                          2.0)
     print("| H/dr | dr (mm) | fluid particles | peak P | T of peak | impulse | arrival T "
           "| plateau | SPH CPU s | status |")
     print("|---|---|---|---|---|---|---|---|---|---|")
@@ -194,6 +197,11 @@ def report(runs: list[Path], figure: Path | None = None, window_s: float = SMOOT
         for row in rows:
             print(f"| {row['n']} | " + " | ".join(f"{row['front'].get(g, math.nan):.3f}"
                                                  for g in gauges) + " |")
+    if "convergence" in out:
+        print("\n| quantity | observed order p | Richardson estimate |\n|---|---|---|")
+        for q, c in out["convergence"].items():
+            print(f"| {q} | {c['p']:.2f} | {c['f_inf']:.3f} |" if c["monotone"]
+                  else f"| {q} | not monotone | – |")
     print(json.dumps(out))
     if figure is not None:
         plot(runs, infos, figure)
