@@ -64,10 +64,11 @@ def _run(tmp_path: Path, **overrides) -> Path:
 
 
 def test_coarse_impact_arrives_with_the_measured_surge(tmp_path: Path) -> None:
-    """H/20 to T = 2.63 (22-33 s on the loaded box, one thread; bit-identical on 1 and 2 threads): the surge reaches P1 within 4 %
-    of the measured arrival T = 2.478 (H/20 to H/80: 2.470-2.489, docs/results/sph.md), the
-    front passes the gauges in order, and the first impact lifts P1 past half the measured
-    peak. With the default no-slip walls the same run arrives at T = 2.90 (+17 %)."""
+    """H/20 to T = 2.63 (22-33 s on the loaded box, one thread; bit-identical on 1 and 2
+    threads): the surge reaches P1 within 4 % of the measured arrival T = 2.478 (H/20 to
+    H/80: 2.470-2.489, docs/results/sph.md), the front passes the gauges in order, and the
+    first impact lifts P1 past half the measured peak (H/20: 1.21). With the default
+    no-slip walls the same run arrives at T = 2.90 (+17 %)."""
     out = _run(tmp_path, **{"sph.dr": impact.H / 20, "scene.duration": 0.65})
     T, P = impact.sph_series(out)
     m = impact.measures(T, P)
