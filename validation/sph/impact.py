@@ -209,11 +209,9 @@ def report(runs: list[Path], figure: Path | None = None, window_s: float = SMOOT
 
 
 def plot(runs: list[Path], infos: list[dict], figure: Path) -> None:
-    import matplotlib
+    from validation.figures import pyplot, save
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+    plt = pyplot()
     fig, axes = plt.subplots(2, 1, figsize=(8, 7), sharex=True)
     for ax, sensor, y in zip(axes, ("P1", "P2"), (0.160, 0.584), strict=True):
         Td, Pd = measured(sensor)
@@ -239,10 +237,7 @@ def plot(runs: list[Path], infos: list[dict], figure: Path) -> None:
     axes[1].set_xlim(1.5, max(4.2, max(float(sph_series(r)[0][-1]) for r in runs)))
     fig.suptitle("Dam-break impact on a wall: SPH (10 ms moving average) vs measured",
                  fontsize=11)
-    fig.tight_layout()
-    figure.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(figure, dpi=120)
-    plt.close(fig)
+    save(fig, figure)
 
 
 def run(ns: list[int], out: Path, sets: list[str], tag: str = "") -> list[Path]:
