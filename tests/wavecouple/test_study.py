@@ -59,6 +59,29 @@ def test_airy_wavelength(T: float, h: float, L: float, rel: float) -> None:
     assert omega ** 2 == pytest.approx(9.81 * k * math.tanh(k * h), rel=1e-12)
 
 
+def test_the_reference_uncertainty_comes_from_its_run_at_twice_the_dr(tmp_path) -> None:
+    from wavecouple.study import speed_accuracy as sa
+
+    def row(name, status, err, ref=False):
+        return {"name": name, "family": "full-sph" if "sph" in name else "coupled",
+                "status": status, "error_eta_nrms": err, "error_eta_nrms_vs_nwogu": 0.5,
+                "cpu_s": 10.0, "reference": ref}
+
+    rows = [row("full-sph-ref", "completed", 0.0, True), row("full-sph-2dr", "completed", 0.6),
+            row("one-way-L0-dr1", "completed", 0.3)]
+    assert sa.reference_uncertainty(rows) == pytest.approx(0.6 / (2 ** sa.REFERENCE_ORDER - 1))
+    rows[1]["status"] = "invalid"
+    assert math.isnan(sa.reference_uncertainty(rows))
+    assert math.isnan(sa.reference_uncertainty([rows[0], rows[2]]))
+    for r in rows:
+        r["pareto"] = False
+    rows[1]["status"] = "completed"
+    sa.chart(rows, tmp_path / "a.png", "band")          # draws with and without the band
+    rows[1]["status"] = "invalid"
+    sa.chart(rows, tmp_path / "b.png", "no band")
+    assert (tmp_path / "a.png").stat().st_size > 10_000 < (tmp_path / "b.png").stat().st_size
+
+
 def test_quick_study_on_a_tiny_scene(tmp_path) -> None:
     """The whole speed-accuracy pipeline on a tiny coupled scene: CSV and chart."""
     import csv

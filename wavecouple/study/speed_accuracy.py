@@ -60,11 +60,26 @@ def rows_for(outcomes: list[runner.Outcome], gauges: list[str], t_from: float,
     return rows
 
 
+# Order of convergence assumed for the full-SPH reference's own error (WCSPH with
+# artificial viscosity: first order at best in practice; p = 1 gives the widest estimate).
+REFERENCE_ORDER = 1.0
+
+
+def reference_uncertainty(rows: list[dict[str, Any]]) -> float:
+    """The full-SPH reference's own error, estimated from its run at twice the dr:
+    e(2 dr) / (2^p - 1) with p = REFERENCE_ORDER (Richardson); NaN without that run."""
+    coarse = next((r for r in rows if r["name"] == "full-sph-2dr"), None)
+    if coarse is None or coarse["status"] != "completed":
+        return math.nan
+    return float(coarse["error_eta_nrms"]) / (2.0 ** REFERENCE_ORDER - 1.0)
+
+
 # What the parts of a variant's name mean (wavecouple/study/variants.py), for the chart's key.
 NAME_PARTS = (
     ("full-sph-ref", "SPH from 0.75 wavelength past the wave source to the end of the flume, "
                      "at the study's dr: the reference"),
-    ("full-sph-2dr", "the same at twice that dr"),
+    ("full-sph-2dr", "the same at twice that dr; its error e gives the reference's own, "
+                     "e / (2^p - 1) with p = 1 (the shaded band)"),
     ("one-way / two-way / implicit", "coupling mode: SPH driven by the wave model; SPH feeds "
                                      "back; iterated within each window"),
     ("L0 / L1 / plan", "interface at the scene's own position / one wavelength seaward of it / "
@@ -185,6 +200,19 @@ def chart(rows: list[dict[str, Any]], path: Path, title: str) -> None:
         ax.set_title(what, fontsize=10)
         ax.grid(alpha=0.3, which="both")
         ax.margins(0.12)
+        u_ref = reference_uncertainty(rows)
+        if front_too and math.isfinite(u_ref) and u_ref > 0:
+            lo, hi = ax.get_ylim()
+            ax.axhspan(lo, u_ref, color="tab:blue", alpha=0.08, zorder=0,
+                       label=f"the reference's own error, estimated ({u_ref:.2g}): "
+                             "errors inside cannot be told apart")
+            ax.axhline(u_ref, color="tab:blue", lw=0.8, alpha=0.5, zorder=1)
+            ax.set_ylim(lo, max(hi, 1.3 * u_ref))
+        elif front_too:
+            coarse = next((r for r in rows if r["name"] == "full-sph-2dr"), None)
+            why = "no full-sph-2dr run" if coarse is None else f"full-sph-2dr {coarse['status']}"
+            avoid.append(ax.text(0.02, 0.02, f"the reference's own error: unknown ({why})",
+                                 fontsize=8, color="0.35", transform=ax.transAxes))
         from matplotlib.ticker import FormatStrFormatter
 
         ax.yaxis.set_major_formatter(FormatStrFormatter("%g"))
