@@ -144,6 +144,7 @@ def coupling_settings(scene: Scene) -> CouplingSettings:
                             max_iterations=c.max_iterations, relaxation=c.relaxation,
                             pipeline=c.pipeline, feedback=c.feedback,
                             feedback_detrend=c.feedback_detrend,
+                            feedback_delay=c.feedback_delay,
                             snapshot_every=scene.output.every,
                             checkpoint_every=c.checkpoint_every, wave_gauges=tuple(wave),
                             sph_gauges=tuple(sph), **still_water(scene))

@@ -84,6 +84,12 @@ class Coupling(Options):
     feedback_detrend: float = option(
         0.0, "two-way/implicit: time constant of the low-pass mean of SPH's returned state "
         "removed before feedback (SPH's mean-level drift); 0: keep it", "s", ge=0)
+    feedback_delay: float = option(
+        0.0, "two-way: the wave model's coupled end at a window's end t gets SPH's returned "
+        "state of t - feedback_delay (interpolated between window samples; the explicit "
+        "exchange already holds it 1.5 windows, a smaller delay adds nothing); it takes back "
+        "the lead SPH's state has from being driven at the buffer's centre and measured "
+        "inside the fluid", "s", ge=0)
     checkpoint_every: int = option(
         0, "exchange windows between checkpoints (wavecouple run --restart resumes from the "
         "last); 0: never", ge=0)

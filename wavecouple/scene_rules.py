@@ -10,6 +10,7 @@ scene leaves out. docs/scenes.md lists both tables (``wavecouple scene-keys``).
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
@@ -265,6 +266,11 @@ RULES: tuple[Rule, ...] = (
          "the mean removed from SPH's feedback is a low-pass of this time constant: shorter "
          "than a wave period it removes the wave itself (use a few periods, or 0 to keep "
          "the mean)"),
+    Rule("R-feedback-delay-two-way",
+         ("coupling.feedback_delay", "coupling.mode"),
+         lambda s: s.coupling.feedback_delay > 0 and s.coupling.mode != "two-way",
+         "coupling.feedback_delay delays the state two-way coupling feeds back (implicit "
+         "iterates on the window's own state): set it only with coupling.mode = 'two-way'"),
     Rule("R-unique-probes",
          ("probes",),
          lambda s: len({p.name for p in s.probes}) != len(s.probes),
@@ -372,6 +378,25 @@ def _still_water(s: Scene) -> list[FluidBox] | None:
     return [FluidBox(box=(s.sph.x0, z_bed, s.sph.x1, 0.0))]
 
 
+def _feedback_delay(s: Scene) -> float | None:
+    """interface_column dr / 2 / c, c the linear phase speed at the interface"""
+    # c at waves.period and the interface depth (sqrt(g h) without a period)
+    if s.sph is None or not isinstance(s.sph.x0, float) or s.scene.g <= 0:
+        return None                      # "auto": placed first (scene.resolve_auto_extent)
+    from components.linear_waves import wavenumber
+    from wavecouple.scene import depth_at
+
+    h = depth_at(s.bathymetry.points, s.sph.x0)
+    if not h > 0:
+        return None
+    if s.waves.period:
+        w = 2 * math.pi / s.waves.period
+        c = w / float(wavenumber(w, h, s.scene.g))
+    else:
+        c = math.sqrt(s.scene.g * h)
+    return round(0.5 * s.sph.interface_column * s.sph.dr / c, 6)
+
+
 MODE_DEFAULTS: tuple[ModeDefault, ...] = (
     ModeDefault("M-coupled-still-water", COUPLED_MODES, "sph.fluid", _still_water,
                 "a coupled SPH domain starts full of still water, from the bed to z = 0 "
@@ -381,6 +406,13 @@ MODE_DEFAULTS: tuple[ModeDefault, ...] = (
                 "SPH's own returned state: asked there, the buffer's driving state would close "
                 "a loop without lag, which grows unstable; asked at the buffer's centre it "
                 "comes from the wave model's interior"),
+    ModeDefault("M-two-way-feedback-delay", ("two-way",), "coupling.feedback_delay",
+                _feedback_delay,
+                "SPH measures its returned state interface_column dr / 2 inside the fluid, "
+                "where the reflected wave passes that distance over c before it reaches the "
+                "interface: fed back at least that much later, the echo's phase no longer "
+                "rests on the 1.5-window hold of a long window (components/coupler/"
+                "feedback.py)"),
     ModeDefault("M-coupled-no-ledger", COUPLED_MODES, "sph.buffer_flux_control", "none",
                 "a coupled buffer passes the mass the fluid lets through: the wave model's "
                 "flux knows nothing of SPH's far wall, so holding SPH to it (the ledger) pumps "

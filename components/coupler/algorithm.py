@@ -62,6 +62,7 @@ class CouplingSettings:
     pipeline: bool = True
     feedback: str = "characteristic"  # BoundaryState.kind: characteristic | state
     feedback_detrend: float = 0.0    # s, low-pass time constant of the removed mean (0: off)
+    feedback_delay: float = 0.0      # s, two-way: age of the fed state at a window's end
     snapshot_every: float = 0.1      # s between field/particle snapshots
     checkpoint_every: int = 0        # windows between checkpoints (0: never)
     wave_gauges: tuple[tuple[str, float], ...] = ()
@@ -134,7 +135,8 @@ class Coupler:
         self.grid = None
         self._prev_profile: Any = None
         self._held: tuple[float, float] | None = None     # last SPH interface state (raw)
-        self.feedback = Feedback(settings.feedback, settings.feedback_detrend, settings.window)
+        self.feedback = Feedback(settings.feedback, settings.feedback_detrend, settings.window,
+                                 delay=settings.feedback_delay)
         self._ahead: Future | None = None
         self.totals = {"bsq_wall_s": 0.0, "sph_wall_s": 0.0, "coupler_wall_s": 0.0,
                        "bsq_compute_s": 0.0, "sph_compute_s": 0.0,

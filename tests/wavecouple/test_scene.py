@@ -87,6 +87,8 @@ BREAK = {
                                                   {"name": "a", "x": -1.0}]),
     "R-connect-addresses": lambda d: d["coupling"].update(connect={"sph": "host:5555"}),
     "R-detrend-longer-than-period": lambda d: d["coupling"].update(feedback_detrend=0.5),
+    "R-feedback-delay-two-way": lambda d: d["coupling"].update(mode="implicit",
+                                                               feedback_delay=0.01),
     "R-unique-probes": lambda d: d.update(probes=[{"name": "p", "x": 1.0, "z": -0.2},
                                                   {"name": "p", "x": 2.0, "z": -0.2}]),
     "R-probes-in-sph": lambda d: d.update(probes=[{"name": "p", "x": -1.0, "z": -0.2}]),
@@ -152,7 +154,8 @@ def test_each_mode_default_applies_in_its_modes_only_and_a_given_value_wins(
             else plain
         assert got == expected, (mode, got)
     d = copy.deepcopy(COUPLED)                # two-way: every mode default applies to it
-    own = [{"box": [0.0, -0.5, 2.5, -0.1]}] if key == "fluid" else _another_choice(key, m.value)
+    own = [{"box": [0.0, -0.5, 2.5, -0.1]}] if key == "fluid" else 0.01 if callable(m.value) \
+        else _another_choice(key, m.value)
     d[table][key] = own
     options = getattr(parse(d), table)
     assert getattr(options, key) == getattr(type(options).model_validate({key: own}), key)

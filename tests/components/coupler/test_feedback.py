@@ -49,3 +49,19 @@ def test_checkpoint_round_trip():
     a, b = fb.boundary(5 * W, 6 * W), again.boundary(5 * W, 6 * W)
     np.testing.assert_array_equal(a.eta, b.eta)
     np.testing.assert_array_equal(a.u_alpha, b.u_alpha)
+
+
+def test_a_delay_feeds_the_state_of_that_long_before_the_window_end():
+    """Samples centred on window middles, linear in t: the window [t0, t1] gets the value
+    at t1 - delay; a delay within the 1.5 windows of the hold changes nothing."""
+    fb, held = Feedback("characteristic", window=W, delay=3.3 * W), Feedback(window=W,
+                                                                             delay=1.2 * W)
+    for n in range(1, 12):
+        for f in (fb, held):
+            f.accept((n - 0.5) * W, 2.0 * (n - 0.5) * W, -1.0 * (n - 0.5) * W)
+    b = fb.boundary(11 * W, 12 * W)
+    np.testing.assert_allclose(b.eta, 2.0 * (12 - 3.3) * W, rtol=1e-12)
+    np.testing.assert_allclose(b.u_alpha, -1.0 * (12 - 3.3) * W, rtol=1e-12)
+    np.testing.assert_allclose(held.boundary(11 * W, 12 * W).eta, 2.0 * 10.5 * W, rtol=1e-12)
+    with pytest.raises(ValueError, match="feedback_delay"):
+        Feedback(delay=-0.01)
