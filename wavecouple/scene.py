@@ -89,7 +89,7 @@ class Coupling(Options):
         "state of t - feedback_delay (interpolated between window samples; the explicit "
         "exchange already holds it 1.5 windows, a smaller delay adds nothing); it takes back "
         "the lead SPH's state has from being driven at the buffer's centre and measured "
-        "inside the fluid", "s", ge=0)
+        "inside the fluid (one-way and implicit do not read it)", "s", ge=0)
     checkpoint_every: int = option(
         0, "exchange windows between checkpoints (wavecouple run --restart resumes from the "
         "last); 0: never", ge=0)

@@ -266,11 +266,6 @@ RULES: tuple[Rule, ...] = (
          "the mean removed from SPH's feedback is a low-pass of this time constant: shorter "
          "than a wave period it removes the wave itself (use a few periods, or 0 to keep "
          "the mean)"),
-    Rule("R-feedback-delay-two-way",
-         ("coupling.feedback_delay", "coupling.mode"),
-         lambda s: s.coupling.feedback_delay > 0 and s.coupling.mode != "two-way",
-         "coupling.feedback_delay delays the state two-way coupling feeds back (implicit "
-         "iterates on the window's own state): set it only with coupling.mode = 'two-way'"),
     Rule("R-unique-probes",
          ("probes",),
          lambda s: len({p.name for p in s.probes}) != len(s.probes),

@@ -87,8 +87,6 @@ BREAK = {
                                                   {"name": "a", "x": -1.0}]),
     "R-connect-addresses": lambda d: d["coupling"].update(connect={"sph": "host:5555"}),
     "R-detrend-longer-than-period": lambda d: d["coupling"].update(feedback_detrend=0.5),
-    "R-feedback-delay-two-way": lambda d: d["coupling"].update(mode="implicit",
-                                                               feedback_delay=0.01),
     "R-unique-probes": lambda d: d.update(probes=[{"name": "p", "x": 1.0, "z": -0.2},
                                                   {"name": "p", "x": 2.0, "z": -0.2}]),
     "R-probes-in-sph": lambda d: d.update(probes=[{"name": "p", "x": -1.0, "z": -0.2}]),
