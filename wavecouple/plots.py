@@ -433,7 +433,9 @@ def _gauge_figure(run: Path, reference: Path | None, lay: Layout) -> dict[str, A
     for ax, name in zip(axes[:, 0], names, strict=True):
         ax.plot(t, g[name], lw=1.0, label="this run")
         if ref is not None and name in ref[1]:
-            ax.plot(ref[0], ref[1][name], lw=0.9, ls="--", label=f"reference ({reference})")
+            # the folder's name only: a figure shown in the docs names no path outside them
+            ax.plot(ref[0], ref[1][name], lw=0.9, ls="--",
+                    label=f"reference ({Path(reference).name})")
         m = meta.get(name, {})
         where = f", x = {float(m['x_m']):g} m" if m.get("x_m") else ""
         model = {"boussinesq": "wave model", "sph": "SPH"}.get(m.get("model", ""),
