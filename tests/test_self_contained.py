@@ -46,6 +46,25 @@ def test_no_reference_outside_the_repository() -> None:
     assert not found, "references outside the repository:\n" + "\n".join(found)
 
 
+def test_no_reference_to_the_issue_tracker() -> None:
+    """A user's clone has no issue tracker: code, tests and docs name what they mean, not
+    an issue number (the CHANGELOG's story may)."""
+    import re
+
+    tracker = re.compile(r"\bissues? #?\d+", re.IGNORECASE)
+    found = []
+    for path in repository_files():
+        if not path.is_file() or path.name == "CHANGELOG.md":
+            continue
+        try:
+            text = path.read_text(encoding="utf-8")
+        except UnicodeDecodeError:
+            continue
+        found += [f"{path.relative_to(ROOT)}:{n}" for n, line in
+                  enumerate(text.splitlines(), 1) if tracker.search(line)]
+    assert not found, "issue numbers in:\n" + "\n".join(found)
+
+
 def test_every_data_set_has_a_source() -> None:
     sets = sorted(p for p in DATA.iterdir() if p.is_dir())
     assert sets, f"no data sets in {DATA}"

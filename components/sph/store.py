@@ -7,7 +7,7 @@ range in place, keeping the survivors' order (:func:`compact_kernel`, O(n), one 
 field). Nothing is reallocated in a normal step. ``version`` increments whenever the arrays
 are reallocated, so bound kernel arguments know when to re-bind.
 
-Designed for the open boundary (issue 3): buffer particles are kind 2; the boundary
+Designed for the open boundary: buffer particles are kind 2; the boundary
 ``add``\\s rows and ``remove``\\s by mask each step. For a future MPI halo, ghost rows
 would be appended after ``n`` the same way and dropped by resetting ``n``.
 

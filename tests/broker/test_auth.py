@@ -1,4 +1,4 @@
-"""Authenticated local links (issue 19, item 2), each attack replayed.
+"""Authenticated local links, each attack replayed.
 
 During a `--transport tcp` run another local user (uid 65534) found the services with
 `_describe` and stopped SPH with `_shutdown`. Now tcp is always CurveZMQ (per-run keys

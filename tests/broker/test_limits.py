@@ -1,4 +1,4 @@
-"""Wire and time limits (issue 19, item 4): each attack replayed against a running service.
+"""Wire and time limits: each attack replayed against a running service.
 
 Oversize frames and messages (service RSS measured with psutil), oversize heartbeats,
 20 000 made-up client ids, advance to 1e300 / 2**64-1 / nan / inf, restore of a state of the

@@ -1,4 +1,4 @@
-"""Fuzz of scene data (issue 19, item 7): perturbed valid scenes (wrong types, out-of-range
+"""Fuzz of scene data: perturbed valid scenes (wrong types, out-of-range
 and non-finite numbers, huge ints, missing and extra keys, nested junk) end, through the
 loader the CLI calls (``scene.load_data`` under ``load``, then the warnings), in a valid
 scene or a SceneError whose problems are one line each, with bounded memory; a few go

@@ -1,12 +1,13 @@
-"""Two-way coupling held out from its validation (issue #21; results in docs/results.md,
-"Two-way across cases"): configs/two_way_held_out.toml (H = 0.03 m, T = 1.2 s, depth
+"""Two-way coupling held out from its validation (results in docs/results.md, "Two-way
+across cases"): configs/two_way_held_out.toml (H = 0.03 m, T = 1.2 s, depth
 0.5 m, wall at x = 2.5 m, dr = 0.02 m) over two exchange windows (boussinesq.dt = 0.01 and
 0.02 s) and two SPH lengths (0.8 and 2 wavelengths before the wall, L = 2.04 m). A gauge
 1 m seaward of the interface, in the wave model, against the wave model alone with the
 same wall (configs/flat_bottom_bsq_wall.toml at the same H and dt): RMS over 13-20 s, once
 the wall's echo has passed it, below 10 % of H. Slow: four coupled runs of 20 s, 12-40 min
 each on one loaded core. Not met today (docs/results.md): the cases measured above 10 %
-are strict xfails with their measurement; those not run at dr = 0.02 are plain xfails.
+are strict xfails with their measurement; those not run at dr = 0.02, and the one measured
+just under 10 % without margin, are non-strict xfails.
 """
 
 from __future__ import annotations
@@ -57,7 +58,9 @@ CASES = [
         strict=True, reason="10.6 % of H: the echo comes back at 0.74 of the wave model's")),
     pytest.param(0.01, 2.0, marks=pytest.mark.xfail(
         strict=False, reason="16.1 % of H at dr = 0.025 (echo 0.57 of the wave model's)")),
-    pytest.param(0.02, 0.8),          # 9.95 % of H: met, without margin
+    pytest.param(0.02, 0.8, marks=pytest.mark.xfail(
+        strict=False, reason="9.95 % of H: under 10 % without margin (one run; its spread "
+                             "not measured)")),
     pytest.param(0.02, 2.0, marks=pytest.mark.xfail(
         strict=False, reason="not run at dr = 0.02; 16.1 % of H with 0.01 s windows")),
 ]

@@ -1,4 +1,4 @@
-"""Validate = run (issue 19, item 5): each scene `run` refused with a traceback or ran
+"""Validate = run: each scene `run` refused with a traceback or ran
 wrongly is refused by `validate` with the same one-line problem, and `run` prints the
 warnings `validate` prints."""
 

@@ -1,4 +1,4 @@
-"""SPH open boundary (issue 3): driven inlet/outlet buffer, passive outlet, damping zone.
+"""SPH open boundary: driven inlet/outlet buffer, passive outlet, damping zone.
 
 Seed section IV.C (eqs. 9-11) and Algorithm 2 steps 7-13. ``OpenBoundary`` attaches to a
 solver and is called before and after every step; ``OpenSolver`` is the core solver with

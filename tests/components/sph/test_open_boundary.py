@@ -1,4 +1,4 @@
-"""Open boundary (issue 3): steady inflow, returned state, bad input.
+"""Open boundary: steady inflow, returned state, bad input.
 
 Oracles are the imposed states themselves (uniform inflow U, depth H, still level) and
 particle bookkeeping; never the code's earlier output. numba runs single-threaded here:

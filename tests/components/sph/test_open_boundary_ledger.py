@@ -1,4 +1,4 @@
-"""Open boundary (issue 3): the driven buffer's kinematics and its mass-flux ledger.
+"""Open boundary: the driven buffer's kinematics and its mass-flux ledger.
 
 Oracles: closed-form flux integrals, the particles' own positions (a buffer moving on its
 rows keeps them), and the imposed volume of a tank filled through the buffer.

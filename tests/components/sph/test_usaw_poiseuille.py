@@ -5,7 +5,7 @@ The core's Poiseuille scene (body force, periodic, 20 particles across, h = 1.5 
 ``usaw.laminar.MODEL`` (gamma-renormalised Morris operator + wall shear,
 ``scheme.WALL_VISCOSITY``) and that model's ``derive`` bounds the viscous time step by
 ``VISCOUS_DT_FACTOR h^2/nu`` (``visc_dt_factor``). Oracle: the Morris et al. (1997)
-start-up series; tolerance 2 % of u_max (issue 7). With free-slip walls the wall shear
+start-up series; tolerance 2 % of u_max. With free-slip walls the wall shear
 is off and the body force accelerates the whole channel uniformly (u = F t).
 """
 

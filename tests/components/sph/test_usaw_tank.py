@@ -1,6 +1,6 @@
 """USAW hydrostatic tank through the core solver (sph.walls = "usaw").
 
-Issue 7 criteria at H = 0.5 m, dr = H/50, 2 s: bottom pressure within 2 % of rho g H,
+Criteria at H = 0.5 m, dr = H/50, 2 s: bottom pressure within 2 % of rho g H,
 99th percentile of the spurious speed < 1 % of sqrt(g H), maximum < 2 %, no particle
 through a wall. Scene: ``report.tank_scene_usaw`` (c0 = 10 sqrt(gH), h = 1.5 dr,
 alpha = 0.05) with the energy-balanced continuity wall term (usaw_cwall = 2, default).

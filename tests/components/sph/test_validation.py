@@ -48,7 +48,7 @@ def test_hydrostatic_tank_coarse():
 
 @pytest.mark.slow
 def test_hydrostatic_tank_issue_resolution():
-    """H = 0.5 m, dr = H/50 (issue 7), dummy walls, 2 s."""
+    """H = 0.5 m, dr = H/50, dummy walls, 2 s."""
     check_tank(*run_tank(50))
 
 
@@ -74,7 +74,7 @@ def test_dam_break_coarse():
 
 @pytest.mark.slow
 def test_dam_break_issue_resolution():
-    """dr = L/50 (issue 7). Not at the defaults (h/dr = 1.3, free-slip)."""
+    """dr = L/50. Not at the defaults (h/dr = 1.3, free-slip)."""
     check_dam_break(50)
 
 
