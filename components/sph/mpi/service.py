@@ -237,6 +237,7 @@ class MPISPHService(SPHService):
         if len(next_ids) != self.size or any(type(k) is not int or k < 0 for k in next_ids):
             raise ValueError(f"restore: mpi.next_ids {next_ids!r}: expected {self.size} "
                              "non-negative integers")
+        self._check_next_ids(next_ids, st.get("ids"))
         s.pending_bounds = np.array([-np.inf, *map(float, mpi["bounds"]), np.inf])
         try:
             SPHService.restore(self, self._part(state, s))
@@ -249,6 +250,19 @@ class MPISPHService(SPHService):
         if self.rank != 0:
             s.created = s.deleted = 0
         s.store.next_id = next_ids[self.rank]
+
+    def _check_next_ids(self, next_ids: list[int], ids) -> None:
+        """Rank r makes ids next_ids[r] + k R: the ranks' sequences must lie in distinct
+        classes mod R, each above every id of its class already held (no id made twice)."""
+        R = self.size
+        if len({k % R for k in next_ids}) != R:
+            raise ValueError(f"restore: mpi.next_ids {next_ids!r}: not one per class mod {R}")
+        if isinstance(ids, np.ndarray) and ids.size:
+            for k in next_ids:
+                same = ids[ids % R == k % R]
+                if same.size and k <= int(same.max()):
+                    raise ValueError(f"restore: mpi.next_ids {next_ids!r}: {k} is not above "
+                                     f"the held id {int(same.max())} of its class mod {R}")
 
     def _part(self, state: dict[str, Any], s: MPISolver) -> dict[str, Any]:
         """This rank's share of a checkpoint (its rows, its open-boundary zones), in the

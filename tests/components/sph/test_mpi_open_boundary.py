@@ -125,6 +125,10 @@ def test_checkpoint_through_the_open_boundary_restores_on_two_ranks(mpiexec_fixt
     with Launcher() as launcher:
         sph = _start(launcher)
         sph.setup(_scene(2))
+        nid = ck["mpi"]["next_ids"]
+        for bad in ([nid[0], nid[0] + 2], [nid[0] - 2, nid[1]]):   # a class twice; an id reused
+            with pytest.raises(Exception, match="mpi.next_ids"):
+                sph.restore({**ck, "mpi": {**ck["mpi"], "next_ids": bad}})
         sph.restore(ck)
         sph.advance(0.14)                               # the restored window's data drive it
         _window(sph, 7, npt)
