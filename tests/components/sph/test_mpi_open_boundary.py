@@ -10,30 +10,20 @@ A checkpoint taken mid-window restores on 2 ranks and continues bit-identically.
 
 from __future__ import annotations
 
-import os
-
 import numpy as np
 import pytest
 
 from broker import wire
 from broker.launcher import Launcher
-from components.sph.mpi.launch import DEFAULT_TARGET, cannot_start, sph_launch
 from components.sph.mpi.support import unsupported
 from components.sph.open_boundary.config import rank_limits
 from components.sph.params import params_from_scene
 from components.sph.service import SPHService
-from interfaces.particle_model import BoundaryData, ParticleModelClient
+from interfaces.particle_model import BoundaryData
 
 H = 0.2
 DR = H / 8
 Z_ALPHA_OVER_H = -0.531
-
-
-@pytest.fixture(scope="module")
-def mpiexec_fixture() -> None:
-    why = cannot_start(2, {**os.environ, "NUMBA_NUM_THREADS": "1"})
-    if why is not None:
-        pytest.skip(f"mpiexec cannot start 2 ranks here: {why}")
 
 
 def _scene(ranks: int, length: float = 1.0) -> dict:
@@ -55,12 +45,6 @@ def _window(svc, k: int, npt: int, t_end: float | None = None) -> None:
     svc.advance(t1 if t_end is None else t_end)
 
 
-def _start(launcher: Launcher) -> ParticleModelClient:
-    kw = sph_launch(2, DEFAULT_TARGET, "ipc", None)
-    return launcher.start(ParticleModelClient, name="sph", transport_name="ipc",
-                          env={"NUMBA_NUM_THREADS": "1"}, **kw)
-
-
 def _by_id(p) -> dict[str, np.ndarray]:
     o = np.argsort(p.id)
     return {f: getattr(p, f)[o] for f in ("id", "x", "z", "u", "w", "pressure", "kind")}
@@ -71,13 +55,13 @@ def _state(svc) -> list[float]:
     return [float(getattr(s, f)) for f in ("t", "eta", "eta_surface", "u_alpha", "mass_flux")]
 
 
-def test_open_boundary_on_two_ranks_as_on_one(mpiexec_fixture):
+def test_open_boundary_on_two_ranks_as_on_one(start_two_ranks):
     serial = SPHService()
     npt = serial.setup(_scene(1)).boundary_x.size
     for k in range(12):
         _window(serial, k, npt)
     with Launcher() as launcher:
-        sph = _start(launcher)
+        sph = start_two_ranks(launcher)
         info = sph.setup(_scene(2))
         assert info.boundary_x.size == npt and info.interface_x == 0.0
         for k in range(12):
@@ -109,9 +93,9 @@ def test_open_boundary_on_two_ranks_as_on_one(mpiexec_fixture):
     np.testing.assert_allclose(got, want, rtol=0, atol=1e-9)
 
 
-def test_checkpoint_through_the_open_boundary_restores_on_two_ranks(mpiexec_fixture):
+def test_checkpoint_through_the_open_boundary_restores_on_two_ranks(start_two_ranks):
     with Launcher() as launcher:
-        sph = _start(launcher)
+        sph = start_two_ranks(launcher)
         npt = sph.setup(_scene(2)).boundary_x.size
         for k in range(6):
             _window(sph, k, npt)
@@ -123,7 +107,7 @@ def test_checkpoint_through_the_open_boundary_restores_on_two_ranks(mpiexec_fixt
         a, da, sa = sph.particles(), sph.diagnostics(), _state(sph)
         sph.finalize()
     with Launcher() as launcher:
-        sph = _start(launcher)
+        sph = start_two_ranks(launcher)
         sph.setup(_scene(2))
         nid = ck["mpi"]["next_ids"]
         for bad in ([nid[0], nid[0] + 2], [nid[0] - 2, nid[1]]):   # a class twice; an id reused

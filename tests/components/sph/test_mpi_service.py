@@ -18,29 +18,16 @@ import pytest
 
 from broker.errors import ServiceDied
 from broker.launcher import Launcher
-from components.sph.mpi.launch import DEFAULT_TARGET, cannot_start, mpiexec, sph_launch
+from components.sph.mpi.launch import DEFAULT_TARGET, mpiexec, sph_launch
 from components.sph.service import SPHService
 from interfaces.particle_model import ParticleModelClient
 from validation.sph.scenes import dam_break_scene
-
-
-@pytest.fixture(scope="module")
-def mpiexec_fixture() -> None:
-    why = cannot_start(2, {**os.environ, "NUMBA_NUM_THREADS": "1"})
-    if why is not None:
-        pytest.skip(f"mpiexec cannot start 2 ranks here: {why}")
 
 
 def _scene(ranks: int) -> dict:
     sc = dam_break_scene(0.2, 10)
     sc["sph"]["ranks"] = ranks
     return sc
-
-
-def _start(launcher: Launcher) -> ParticleModelClient:
-    kw = sph_launch(2, DEFAULT_TARGET, "ipc", None)
-    return launcher.start(ParticleModelClient, name="sph", transport_name="ipc",
-                          env={"NUMBA_NUM_THREADS": "1"}, **kw)
 
 
 def test_every_interface_method_runs_on_every_rank():
@@ -60,12 +47,12 @@ def test_launch_refuses_what_it_cannot_start():
     assert sph_launch(2, DEFAULT_TARGET, "tcp", None)["prefix"] == [str(mpiexec()), "-n", "2"]
 
 
-def test_two_rank_service_answers_as_the_serial_one(mpiexec_fixture):
+def test_two_rank_service_answers_as_the_serial_one(start_two_ranks):
     serial = SPHService()
     serial.setup(_scene(1))
     serial.advance(0.1)
     with Launcher() as launcher:
-        sph = _start(launcher)
+        sph = start_two_ranks(launcher)
         info = sph.setup(_scene(2))
         assert info.n_particles == serial._n_active()
         rep = sph.advance(0.1)
@@ -93,9 +80,9 @@ def test_two_rank_service_answers_as_the_serial_one(mpiexec_fixture):
         sph.finalize()
 
 
-def test_checkpoint_restores_bit_identically_on_as_many_ranks(mpiexec_fixture):
+def test_checkpoint_restores_bit_identically_on_as_many_ranks(start_two_ranks):
     with Launcher() as launcher:
-        sph = _start(launcher)
+        sph = start_two_ranks(launcher)
         sph.setup(_scene(2))
         sph.advance(0.05)
         ck = sph.checkpoint()
@@ -104,7 +91,7 @@ def test_checkpoint_restores_bit_identically_on_as_many_ranks(mpiexec_fixture):
         a = sph.particles()
         sph.finalize()
     with Launcher() as launcher:
-        sph = _start(launcher)
+        sph = start_two_ranks(launcher)
         sph.setup(_scene(2))
         bad = {**ck, "mpi": {**ck["mpi"], "ranks": 3}}
         with pytest.raises(Exception, match="made on 3 ranks, this service runs on 2"):
@@ -124,9 +111,9 @@ def test_checkpoint_restores_bit_identically_on_as_many_ranks(mpiexec_fixture):
         serial.restore(ck)                  # a 2-rank checkpoint is not a 1-rank one
 
 
-def test_killing_one_rank_is_service_died_and_ends_the_others(mpiexec_fixture):
+def test_killing_one_rank_is_service_died_and_ends_the_others(start_two_ranks):
     with Launcher() as launcher:
-        sph = _start(launcher)
+        sph = start_two_ranks(launcher)
         sph.setup(_scene(2))
         pids = sph.diagnostics()["mpi"]["pids"]
         os.kill(pids[1], signal.SIGKILL)
