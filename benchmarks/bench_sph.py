@@ -43,26 +43,54 @@ PEER = PEERS / "pysph_dambreak.py"
 OUT = ROOT / "benchmarks" / "results" / "bench_sph.json"
 
 
-def dam_break_scene(dr: float, walls: str = "dummy") -> dict:
+def dam_break_scene(dr: float, walls: str = "dummy", h_over_dr: float = 1.3) -> dict:
     L = 1.0
     return {"scene": {"g": 9.81},
             "bathymetry": {"points": [[-1.0, 0.0], [5.0, 0.0]]},
             "sph": {"x0": 0.0, "x1": 4.0, "dr": dr, "c0": 10 * math.sqrt(9.81 * 2 * L),
                     "z1": 4.0, "left": "wall", "right": "wall", "walls": walls,
                     "viscosity": "artificial", "alpha": 0.02, "slip": "free-slip",
-                    "h_over_dr": 1.3, "fluid": [{"box": [0.0, 0.0, L, 2 * L]}]}}
+                    "h_over_dr": h_over_dr, "fluid": [{"box": [0.0, 0.0, L, 2 * L]}]}}
 
 
 def rss_mb() -> float:
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
 
 
+def apply_wait_policy(name: str | None) -> None:
+    """Set numba's threading layer and libgomp's wait policy before the first parallel region.
+
+    ``None``: the package default (components/sph/threading_layer.py: TBB where it loads);
+    ``"tbb"``: TBB; the others run on OpenMP: ``"passive"`` / ``"active"``
+    (OMP_WAIT_POLICY), ``"libgomp-default"`` (neither variable: libgomp spins ~300 000
+    iterations, then sleeps), ``"spin:N"`` (GOMP_SPINCOUNT=N and no policy).
+    """
+    if name is None:
+        return
+    if name == "tbb":
+        from components.sph.threading_layer import preload_tbb
+
+        os.environ["NUMBA_THREADING_LAYER"] = "tbb"
+        preload_tbb()  # the package skipped it if NUMBA_NUM_THREADS is 1
+        return
+    os.environ["NUMBA_THREADING_LAYER"] = "omp"
+    for k in ("OMP_WAIT_POLICY", "GOMP_SPINCOUNT"):
+        os.environ.pop(k, None)
+    if name in ("passive", "active"):
+        os.environ["OMP_WAIT_POLICY"] = name
+    elif name.startswith("spin:"):
+        os.environ["GOMP_SPINCOUNT"] = str(int(name[5:]))
+    elif name != "libgomp-default":
+        raise ValueError(f"wait policy {name!r}: expected tbb, passive, active, "
+                         "libgomp-default or spin:N")
+
+
 def child(spec: dict) -> dict:
     """One measurement in this (fresh) process."""
-    import components.sph  # noqa: F401  (sets OMP_WAIT_POLICY=passive unless set)
+    os.environ["NUMBA_NUM_THREADS"] = str(int(spec["threads"]))  # as `--threads` sets it
+    import components.sph  # noqa: F401  (chooses the threading layer unless one is set)
 
-    if spec.get("omp") == "libgomp-default":  # before libgomp loads (first parallel kernel)
-        os.environ.pop("OMP_WAIT_POLICY", None)
+    apply_wait_policy(spec.get("omp"))  # before libgomp loads (first parallel kernel)
     import numba
 
     numba.set_num_threads(int(spec["threads"]))
@@ -76,21 +104,32 @@ def child(spec: dict) -> dict:
     t_jit = time.perf_counter() - t0
     base = rss_mb()
     t1 = time.perf_counter()
-    s = Solver(params_from_scene(dam_break_scene(spec["dr"], spec["walls"])))
+    s = Solver(params_from_scene(dam_break_scene(spec["dr"], spec["walls"],
+                                                 spec.get("h_over_dr", 1.3))))
     t_setup = time.perf_counter() - t1
-    for _ in range(spec.get("warm", 5)):
-        s.step(s.dt)
-    n = s.store.n
-    steps = int(spec["steps"])
-    t2 = time.perf_counter()
-    for _ in range(steps):
-        s.step(s.dt)
-    wall = time.perf_counter() - t2
+    if "t_end" in spec:  # time to solution: every step from t = 0
+        n = s.store.n
+        t2 = time.perf_counter()
+        s.advance(float(spec["t_end"]))
+        wall = time.perf_counter() - t2
+        steps = s.step_count
+    else:
+        for _ in range(spec.get("warm", 5)):
+            s.step(s.dt)
+        n = s.store.n
+        steps = int(spec["steps"])
+        t2 = time.perf_counter()
+        for _ in range(steps):
+            s.step(s.dt)
+        wall = time.perf_counter() - t2
     arrays = sum(a.nbytes for a in s.store.f.values()) + s.store.kind.nbytes + \
         s.store.ids.nbytes + s.search.nbytes()
     peak = rss_mb()
     return {"dr": spec["dr"], "walls": spec["walls"], "threads": numba.get_num_threads(),
+            "threading_layer": numba.threading_layer(), "policy": spec.get("omp"),
             "omp_wait_policy": os.environ.get("OMP_WAIT_POLICY", "libgomp default"),
+            "gomp_spincount": os.environ.get("GOMP_SPINCOUNT"),
+            "h_over_dr": spec.get("h_over_dr", 1.3),
             "particles": n, "fluid": s.store.count(0), "steps": steps,
             "wall_s": round(wall, 4), "s_per_step": wall / steps,
             "pstep_per_s": n * steps / wall, "jit_or_cache_s": round(t_jit, 3),
@@ -215,6 +254,44 @@ def profile(dr: float, threads: int, nsteps: int = 50) -> dict:
             "load_avg": os.getloadavg()}
 
 
+def time_to_solution(t_end: float, peers_python: str | None, repeats: int) -> dict:
+    """Ours and PySPH's dam break at dx 0.02 to ``t_end``, 1 and 2 threads, one invocation.
+
+    Ours at h/dr 1.3 (PySPH's hdx) and at our default 2.0, each code with its own time
+    step; the wall time of the whole advance from t = 0 (setup and JIT excluded, as the
+    peer excludes PySPH's setup and compilation).
+    """
+    ours = []
+    for hdr in (1.3, 2.0):
+        for th in (1, 2):
+            r = run_child({"dr": 0.02, "walls": "dummy", "threads": th, "t_end": t_end,
+                           "h_over_dr": hdr}, None, repeats)
+            ours.append({k: r.get(k) for k in ("h_over_dr", "threads", "threading_layer",
+                                               "particles", "steps", "wall_s",
+                                               "pstep_per_s_all", "load_avg")})
+    env_cases = f"0.02:{t_end}"
+    os.environ["PEERS_PYSPH_CASES"] = env_cases
+    os.environ.setdefault("PEERS_REPEATS", str(repeats))
+    pysph = peer(peers_python, False, env_cases)
+    out = {"t_end": t_end, "ours": ours, "pysph": pysph}
+    if pysph.get("ran"):
+        ratios = []
+        for pr in pysph["results"]:
+            if pr.get("example") != "dam_break_2d":
+                continue
+            th = 1 if pr["mode"] == "serial" else os.cpu_count()
+            for o in ours:
+                if o["threads"] == th:
+                    ratios.append({"threads": th, "ours_h_over_dr": o["h_over_dr"],
+                                   "ours_wall_s": o["wall_s"], "ours_steps": o["steps"],
+                                   "pysph_wall_s": pr["solve_wall_s_median"],
+                                   "pysph_steps": pr["steps"],
+                                   "speedup": round(pr["solve_wall_s_median"]
+                                                    / o["wall_s"], 2)})
+        out["ratios"] = ratios
+    return out
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--quick", action="store_true", help="fewer steps and cases")
@@ -227,7 +304,18 @@ def main() -> None:
     ap.add_argument("--peer-cases", default="0.02:0.05,0.01:0.02",
                     help="PEERS_PYSPH_CASES for the peer (dx:tf,...); each PySPH run must "
                          "finish within the peer's own 400 s limit")
+    ap.add_argument("--tts", type=float, default=None, metavar="T_END",
+                    help="only the time to solution against PySPH at dx 0.02 (JSON to --out)")
     a = ap.parse_args()
+    if a.tts is not None:
+        res = {"bench": "bench_sph --tts", "date": time.strftime("%Y-%m-%d %H:%M:%S %Z"),
+               "load_avg_start": os.getloadavg(),
+               **time_to_solution(a.tts, a.peers_python, a.repeats),
+               "load_avg_end": os.getloadavg()}
+        Path(a.out).parent.mkdir(parents=True, exist_ok=True)
+        Path(a.out).write_text(json.dumps(res, indent=1))
+        print(json.dumps(res.get("ratios", res["pysph"]), indent=1))
+        return
     if a.profile:
         sys.path.insert(0, str(ROOT))
         print(json.dumps(profile(float(a.profile[0]), int(a.profile[1]))))
@@ -250,7 +338,7 @@ def main() -> None:
     runs = []
     reps = 1 if a.quick else a.repeats
     for dr, steps in ((0.02, 4 * steps20), (0.01, steps20), (0.005, steps80)):
-        for th, omp in ((1, "passive"), (2, "passive"), (2, "libgomp-default")):
+        for th, omp in ((1, None), (2, None), (2, "passive")):
             runs.append(run_child({"dr": dr, "walls": "dummy", "threads": th,
                                    "steps": steps, "omp": omp}, None, reps))
     for th in (1, 2):
@@ -279,7 +367,7 @@ def main() -> None:
     if res["peer"].get("ran"):
         ours = {(r["threads"], r["dr"]): r for r in runs
                 if "error" not in r and r["walls"] == "dummy"
-                and r.get("omp_wait_policy") == "passive"}
+                and r.get("policy") is None}
         ratios = []
         for pr in res["peer"]["results"]:
             if pr.get("example") != "dam_break_2d":

@@ -1,14 +1,10 @@
 """2-D weakly compressible SPH: kernels, neighbour search, equations, walls, open boundary.
 
-Importing the package sets ``OMP_WAIT_POLICY=passive`` unless the user set it: numba's
-OpenMP threads then sleep at the end of a parallel region instead of spinning. On a shared
-machine (more runnable processes than cores) a spinning thread holds the core its partner
-thread is waiting for, and every one of the ~20 parallel regions of a step can wait for a
-scheduler time slice (on a loaded 2-core machine passive waiting is several times faster;
-benchmarks/bench_sph.py measures it). It must be set before libgomp starts, i.e. before
-the first parallel kernel runs.
+Importing the package chooses the threading layer of its parallel kernels before any of
+them runs: TBB where the ``tbb`` wheel is installed, else OpenMP with passive waiting
+(``threading_layer.py`` says why, with the measurements).
 """
 
-import os
+from .threading_layer import configure as _configure_threads
 
-os.environ.setdefault("OMP_WAIT_POLICY", "passive")
+_configure_threads()
