@@ -170,7 +170,8 @@ def run_child(spec: dict, env: dict | None = None, repeats: int = 1) -> dict:
     r["env"] = env or {}
     r["load_avg"] = os.getloadavg()
     print(f"# {r['walls']} dr={r['dr']} N={r['particles']} threads={r['threads']} "
-          f"omp={r['omp_wait_policy']}: median {r['pstep_per_s'] / 1e6:.3f} M p-steps/s, best "
+          f"{r['threading_layer']} (OMP_WAIT_POLICY {r['omp_wait_policy']}): median "
+          f"{r['pstep_per_s'] / 1e6:.3f} M p-steps/s, best "
           f"{r['pstep_per_s_best'] / 1e6:.3f} M ({r['s_per_step_best'] * 1e3:.2f} ms/step)",
           file=sys.stderr, flush=True)
     return r
@@ -193,7 +194,7 @@ def peer(peers_python: str | None, quick: bool, cases: str) -> dict:
     cands = [py] if py else [str(ROOT / ".venv-peers" / "bin" / "python"),
                              str(PEERS / ".venv-peers" / "bin" / "python"),
                              "/tmp/venv-peers/bin/python"]
-    py = next((c for c in cands if c and Path(c).exists()), None)
+    py = next((os.path.abspath(c) for c in cands if c and Path(c).exists()), None)
     if py is None:
         return {"ran": False, "reason": "no peers venv (run bash benchmarks/peers/setup.sh "
                 "DIR and pass --peers-python DIR/bin/python)", "tried": cands}
