@@ -89,29 +89,29 @@ def _run(tmp_path: Path, **overrides) -> Path:
 
 
 def test_coarse_runup_is_positive_and_of_the_right_order(tmp_path: Path) -> None:
-    """n = 5 rows at the buffer (dr = 16.6 mm, ~300 particles) to t sqrt(g/d) = 35.6
-    (past this resolution's maximum at 27.7; 39 s on the loaded box, one thread): the
-    wave runs up the dry beach, the run-up rule gives a finite maximum above the still
-    shoreline (measured 0.139 d), below the measured 0.551 d (coarse SPH under-predicts:
+    """n = 5 rows at the buffer (dr = 16.6 mm, ~300 particles), the scene's 6 s
+    (t sqrt(g/d) = 47.5; 49 s on the loaded box, one thread): the wave runs up the dry
+    beach, the run-up rule gives a finite maximum above the still shoreline (measured
+    0.139 d at t sqrt(g/d) = 27.7), below the measured 0.551 d (coarse SPH under-predicts:
     docs/results/sph.md) and above a tenth of it."""
-    out = _run(tmp_path, **{"sph.dr": runup.dr_for(5), "scene.duration": 4.5})
+    out = _run(tmp_path, **{"sph.dr": runup.dr_for(5)})
     s = runup.runup_series(out)
     m = runup.max_runup(s)
     assert math.isfinite(m["R_over_d"])
     assert s["R"][0] < 0.0 < m["R"]                        # starts below, runs above still
     assert 0.1 * runup.R_LAB < m["R_over_d"] < runup.R_LAB
-    assert 20.0 < m["T_max"] < 35.6
+    assert 20.0 < m["T_max"] < 47.6
 
 
 @pytest.mark.slow
 def test_runup_at_the_scene_resolution_against_the_data(tmp_path: Path) -> None:
-    """The scene as shipped (n = 10, dr = 8.1 mm, ~1 300 particles, to t sqrt(g/d) = 47.5;
-    SLOW_S on the loaded box, one thread) against the measured R/d = 0.551: the 10 % target
-    is missed (R/d = 0.344, -38 %; n = 20: 0.423, -23 %; Richardson estimate 0.474, -14 %,
-    docs/results/sph.md), so the bound is the known miss with margin: between half the
-    measured value and the measured value. The maximum comes after the bore has crossed
-    the still shoreline (t sqrt(g/d) = 34.9; the measured tongue is still rising at 30)."""
+    """The scene as shipped (n = 10, dr = 8.05 mm, ~1 300 particles, to t sqrt(g/d) = 47.5;
+    187 s on the loaded box, one thread) against the measured R/d = 0.551: the 10 % target
+    is missed (R/d = 0.344, -38 %; n = 20: 0.423, -23 %; Richardson 0.474, -14 %,
+    docs/results/sph.md), so the bound is the known miss with margin: between 0.4 and 0.75
+    of the measured value. The maximum comes after the bore has crossed the still
+    shoreline (t sqrt(g/d) = 34.9; the measured tongue is still rising at 30)."""
     out = _run(tmp_path)
     m = runup.max_runup(runup.runup_series(out))
-    assert 0.5 * runup.R_LAB < m["R_over_d"] < runup.R_LAB
+    assert 0.4 * runup.R_LAB < m["R_over_d"] < 0.75 * runup.R_LAB
     assert 30.0 < m["T_max"] < 45.0
