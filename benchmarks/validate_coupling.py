@@ -284,11 +284,12 @@ def figure(out: Path, path: Path, t_back: float) -> None:
         t, y = gauge(out / run_, "g_05")
         ax.plot(t, y, style, lw=1, label=label)
     ax.axvline(t_back, color="0.5", ls=":", lw=1)
-    ax.text(t_back, ax.get_ylim()[1], " reflection from the SPH wall returns", fontsize=8,
-            va="top")
+    ax.text(t_back, 0.97, " reflection from the SPH wall returns", fontsize=8, va="top",
+            transform=ax.get_xaxis_transform())
     ax.set_ylabel("$\\eta$ at x = 0.5 m (m)")
     ax.legend(fontsize=8, loc="upper left")
     ax = axes[1]
+    t_end = gauge(out / "bsq_wall", "g_m2")[0][-1]
     for run_, label, style in (("bsq_wall", "wave model alone, wall at 2.5 m", "k-"),
                                ("full_sph", "full SPH (from x = -4.96 m), wall at 2.5 m",
                                 "C4-"),
@@ -298,6 +299,8 @@ def figure(out: Path, path: Path, t_back: float) -> None:
                                ("implicit", "implicit", "C2--")):
         if (out / run_ / "gauges.csv").exists():
             t, y = gauge(out / run_, "g_m2")
+            if t[-1] < t_end - 1e-9:  # a shorter run (implicit): say where it ends
+                label = f"{label} (to t = {t[-1]:g} s)"
             ax.plot(t, y, style, lw=1, label=label)
     ax.set_ylabel("$\\eta$ at x = -2 m (m)")
     ax.set_xlabel("t (s)")
