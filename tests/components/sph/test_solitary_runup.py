@@ -89,18 +89,18 @@ def _run(tmp_path: Path, **overrides) -> Path:
 
 
 def test_coarse_runup_is_positive_and_of_the_right_order(tmp_path: Path) -> None:
-    """n = 5 rows at the buffer (dr = 16.6 mm, ~300 particles), the scene's 6 s
-    (t sqrt(g/d) = 47.5; 49 s on the loaded box, one thread): the wave runs up the dry
-    beach, the run-up rule gives a finite maximum above the still shoreline (measured
-    0.139 d at t sqrt(g/d) = 27.7), below the measured 0.551 d (coarse SPH under-predicts:
-    docs/results/sph.md) and above a tenth of it."""
-    out = _run(tmp_path, **{"sph.dr": runup.dr_for(5)})
+    """n = 5 rows at the buffer (dr = 16.6 mm, ~300 particles), the first 4 s of the
+    scene's 6 (t sqrt(g/d) = 31.7, past this resolution's maximum at 27.7; ~18 s on one
+    thread): the wave runs up the dry beach, the run-up rule gives a finite maximum above
+    the still shoreline (measured 0.139 d), below the measured 0.551 d (coarse SPH
+    under-predicts: docs/results/sph.md) and above a tenth of it."""
+    out = _run(tmp_path, **{"sph.dr": runup.dr_for(5), "scene.duration": 4.0})
     s = runup.runup_series(out)
     m = runup.max_runup(s)
     assert math.isfinite(m["R_over_d"])
     assert s["R"][0] < 0.0 < m["R"]                        # starts below, runs above still
     assert 0.1 * runup.R_LAB < m["R_over_d"] < runup.R_LAB
-    assert 20.0 < m["T_max"] < 47.6
+    assert 20.0 < m["T_max"] < 31.7
 
 
 @pytest.mark.slow
