@@ -25,17 +25,14 @@ front: T at which the water at each [[gauges]] point first stands FRONT_DEPTH ab
 
 from __future__ import annotations
 
-import argparse
 import json
 import math
-import os
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
 
 from components.data import data_file
+from validation.sph.resolutions import run_resolutions, study_parser
 
 ROOT = Path(__file__).resolve().parents[2]
 SCENE = ROOT / "configs" / "dam_break_impact.toml"
@@ -242,29 +239,11 @@ def plot(runs: list[Path], infos: list[dict], figure: Path) -> None:
 
 def run(ns: list[int], out: Path, sets: list[str], tag: str = "") -> list[Path]:
     """Run the scene at H/n for each n into out/h<n><tag> through the CLI."""
-    dirs = []
-    for n in ns:
-        d = Path(out) / f"h{n}{tag}"
-        cmd = [sys.executable, "-m", "wavecouple", "run", str(SCENE), "--out", str(d),
-               "--overwrite", "--set", f"sph.dr={H / n!r}"]
-        for s in sets:
-            cmd += ["--set", s]
-        subprocess.run(cmd, check=True, env=os.environ.copy())
-        dirs.append(d)
-    return dirs
+    return run_resolutions(SCENE, out, "h", lambda n: H / n, ns, sets, tag)
 
 
 def main(argv: list[str] | None = None) -> None:
-    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    sub = ap.add_subparsers(dest="cmd", required=True)
-    r = sub.add_parser("run")
-    r.add_argument("--n", type=int, nargs="+", default=[20, 40, 80])
-    r.add_argument("--out", type=Path, default=Path("out/impact"))
-    r.add_argument("--set", dest="sets", action="append", default=[])
-    r.add_argument("--tag", default="")
-    p = sub.add_parser("report")
-    p.add_argument("runs", type=Path, nargs="+")
-    p.add_argument("--figure", type=Path, default=None)
+    ap, p = study_parser(__doc__.split("\n\n")[0], [20, 40, 80], Path("out/impact"))
     p.add_argument("--smooth-ms", type=float, default=1e3 * SMOOTH_S,
                    help="moving-average window of the probe series (0: none)")
     a = ap.parse_args(argv)

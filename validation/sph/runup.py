@@ -35,17 +35,14 @@ The run-up rule (the same at every resolution, in units of that run's dr):
 
 from __future__ import annotations
 
-import argparse
 import json
 import math
-import os
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
 
 from components.data import data_file
+from validation.sph.resolutions import run_resolutions, study_parser
 
 ROOT = Path(__file__).resolve().parents[2]
 SCENE = ROOT / "configs" / "solitary_runup.toml"
@@ -290,29 +287,11 @@ def plot(runs: list[Path], rows: list[dict], series: list[dict], figure: Path,
 
 def run(ns: list[int], out: Path, sets: list[str], tag: str = "") -> list[Path]:
     """Run the scene at dr_for(n) for each n into out/n<n><tag> through the CLI."""
-    dirs = []
-    for n in ns:
-        d = Path(out) / f"n{n}{tag}"
-        cmd = [sys.executable, "-m", "wavecouple", "run", str(SCENE), "--out", str(d),
-               "--overwrite", "--set", f"sph.dr={dr_for(n)!r}"]
-        for s in sets:
-            cmd += ["--set", s]
-        subprocess.run(cmd, check=True, env=os.environ.copy())
-        dirs.append(d)
-    return dirs
+    return run_resolutions(SCENE, out, "n", dr_for, ns, sets, tag)
 
 
 def main(argv: list[str] | None = None) -> None:
-    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    sub = ap.add_subparsers(dest="cmd", required=True)
-    r = sub.add_parser("run")
-    r.add_argument("--n", type=int, nargs="+", default=[5, 10, 20])
-    r.add_argument("--out", type=Path, default=Path("out/runup"))
-    r.add_argument("--set", dest="sets", action="append", default=[])
-    r.add_argument("--tag", default="")
-    p = sub.add_parser("report")
-    p.add_argument("runs", type=Path, nargs="+")
-    p.add_argument("--figure", type=Path, default=None)
+    ap, _ = study_parser(__doc__.split("\n\n")[0], [5, 10, 20], Path("out/runup"))
     a = ap.parse_args(argv)
     if a.cmd == "run":
         run(a.n, a.out, a.sets, a.tag)
