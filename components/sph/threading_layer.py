@@ -18,9 +18,9 @@ The ``tbb`` wheel (a dependency on x86-64) puts ``libtbb.so.12`` in the environm
 so that numba's TBB pool links against it. numba then picks TBB first (its default
 order: tbb, omp, workqueue). A process that will run one numba thread (NUMBA_NUM_THREADS=1,
 as the tests and each MPI rank by default) stays on OpenMP. A user's
-``NUMBA_THREADING_LAYER`` is left as it is. For the
-OpenMP fallback, ``OMP_WAIT_POLICY=passive`` is set unless the user set it (it must be set
-before libgomp starts, i.e. before the first parallel kernel runs).
+``NUMBA_THREADING_LAYER`` is left as it is. For OpenMP, ``OMP_WAIT_POLICY=passive`` is
+set unless the user set it (it must be set before libgomp starts, i.e. before the first
+parallel kernel runs).
 """
 
 from __future__ import annotations
@@ -33,11 +33,11 @@ _TBB_NAMES = ("libtbb.so.12", "libtbb.12.dylib", "tbb12.dll")
 
 def tbb_library() -> str | None:
     """Path of the TBB runtime the ``tbb`` distribution installed, or None."""
-    try:
-        from importlib import metadata
+    from importlib import metadata
 
+    try:
         files = metadata.files("tbb") or []
-    except Exception:  # noqa: BLE001 - no tbb distribution: the OpenMP fallback
+    except metadata.PackageNotFoundError:  # not installed: the OpenMP fallback
         return None
     for f in files:
         if f.name in _TBB_NAMES:
