@@ -34,6 +34,10 @@ test: $(STAMP)
 	$(BIN)/wavecouple gen --check
 	$(BIN)/wavecouple scene-keys --check
 	$(BIN)/ruff check .
+	@# compile the common kernels once into numba's cache (a 1 s demo run, both services at
+	@# once) rather than in every xdist worker at the same time
+	@d=$$(mktemp -d) && $(BIN)/wavecouple run $(SCENE) --out $$d/warm --set scene.duration=1.0 \
+		> $$d/log 2>&1 || { cat $$d/log; rm -rf $$d; exit 1; }; rm -rf $$d
 	$(BIN)/python -m pytest -q -n $(TEST_WORKERS)
 
 bench: $(STAMP)

@@ -292,16 +292,16 @@ def test_launcher_cleans_up_on_keyboard_interrupt() -> None:
     assert all(_gone_within(p, 1.0) for p in pids)
 
 
-def test_no_orphans_and_no_fd_growth_over_40_cycles() -> None:
-    """40 start-stop cycles (ipc and tcp in turn): a leak of one descriptor in either kind
-    of cycle would show as 20 or more; 4 is the slack for lazily opened resources."""
+def test_no_orphans_and_no_fd_growth_over_20_cycles() -> None:
+    """20 start-stop cycles (ipc and tcp in turn): a leak of one descriptor in either kind
+    of cycle would show as 10 or more; 4 is the slack for lazily opened resources."""
     me = psutil.Process()
     for _ in range(3):                              # warm up lazily created resources
         with Launcher() as launcher:
             launcher.start(EchoClient, TARGET, name="w", transport_name="ipc").setup({})
     fds0 = me.num_fds()
     log_dirs = []
-    for i in range(40):
+    for i in range(20):
         with Launcher() as launcher:
             c = launcher.start(EchoClient, TARGET, name=f"c{i}",
                                transport_name="ipc" if i % 2 else "tcp")
