@@ -88,6 +88,7 @@ def _run(tmp_path: Path, **overrides) -> Path:
     return Path(res.out)
 
 
+@pytest.mark.slow
 def test_coarse_runup_is_positive_and_of_the_right_order(tmp_path: Path) -> None:
     """n = 5 rows at the buffer (dr = 16.6 mm, ~300 particles), the first 4 s of the
     scene's 6 (t sqrt(g/d) = 31.7, past this resolution's maximum at 27.7; ~18 s on one
