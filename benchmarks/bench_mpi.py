@@ -26,25 +26,26 @@ import argparse
 import json
 import os
 import platform
-import shutil
 import subprocess
 import sys
 import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))
+
+from components.sph.mpi import launch  # noqa: E402
+
 OUT = ROOT / "benchmarks" / "results" / "bench_mpi.json"
 CONFIGS = (("serial", 1, 1), ("serial", 1, 2), ("mpi", 1, 1), ("mpi", 2, 1), ("mpi", 2, 2))
 
 
 def mpiexec() -> str:
-    """The mpich wheel's launcher beside this interpreter, else one on PATH."""
-    here = Path(sys.executable).parent / "mpiexec"
-    found = str(here) if here.exists() else shutil.which("mpiexec")
-    if found is None:
-        raise SystemExit("bench_mpi: no mpiexec beside the interpreter or on PATH "
-                         "(pip install mpich)")
-    return found
+    """The mpich wheel's launcher the SPH service is started with (components/sph/mpi)."""
+    exe = launch.mpiexec()
+    if not exe.exists():
+        raise SystemExit(f"bench_mpi: no {exe} (pip install mpich)")
+    return str(exe)
 
 
 def run_one(kind: str, ranks: int, threads: int, n_width: int, t_end: float) -> dict:
