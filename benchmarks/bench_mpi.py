@@ -12,7 +12,7 @@ the timed advances (``step_s``; setup and JIT excluded). Configurations:
     efficiency = T(serial, 1 thread) / (cores used x T)
 
 with T the best repeat of each. Also recorded: halo bytes per step and the share of the
-step spent inside the exchanges (rank 0).
+step rank 0 spends inside the exchanges (setup included).
 
     .venv/bin/python benchmarks/bench_mpi.py                 # 25.8 k and 95.8 k particles
     .venv/bin/python benchmarks/bench_mpi.py --cases 105:0.01
@@ -64,7 +64,7 @@ def run_one(kind: str, ranks: int, threads: int, n_width: int, t_end: float) -> 
     steps = max(r["steps"], 1)
     return {"step_s": r["step_s"], "steps": r["steps"], "n_global": r["n_global"][-1],
             "halo_bytes_per_step": r["halo_bytes"] / steps,
-            "exchange_share": (r["halo_s"] + r["migration_s"]) / (r["step_s"] * steps),
+            "exchange_share": r.get("exchange_s_by_rank", [0.0])[0] / (r["step_s"] * steps),
             "load_avg": os.getloadavg()}
 
 
