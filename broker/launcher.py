@@ -48,14 +48,15 @@ class ServiceProcess:
                  log_dir: Path | None = None, startup_timeout: float = 120.0,
                  env: dict[str, str] | None = None, on_client_loss: str = "wait",
                  extra_args: Sequence[str] = (), prefix: Sequence[str] = (),
-                 forks: bool = False):
+                 forks: bool = False, wait: bool = True):
         """``prefix`` runs the service through another launcher, e.g. ``["ip", "netns", "exec",
         "hostB"]`` or a cluster's ``["srun", "-N1", "-n1"]`` (it must exec, not fork, the
         command, so that the parent-death check and the process group still hold), or,
         with ``forks``, one that forks it, such as ``["mpiexec", "-n", "2"]``: the service
         then watches this process by pid (``--watch-pid``) instead of being its child, and
         the prefix must end every process it started when it is terminated or one of them
-        dies (mpiexec does)."""
+        dies (mpiexec does). ``wait=False`` returns once the process is launched: call
+        ``wait_ready`` before using it (so that several services can start side by side)."""
         self.name, self.target = name, target
         # without a log_dir the stderr log lives in a folder of its own, removed at _close
         self._own_logs = None if log_dir else Path(tempfile.mkdtemp(prefix="wavecouple-logs-"))
@@ -72,9 +73,17 @@ class ServiceProcess:
                                       stderr=self._log, start_new_session=True,
                                       env={**os.environ, **(env or {})})
         _live.add(self)
-        self.info = self._wait_ready(startup_timeout)
-        self.endpoint, self.hb_endpoint = self.info["endpoint"], self.info["hb_endpoint"]
         self.pid = self.popen.pid
+        self.startup_timeout = startup_timeout
+        self._terminated = False
+        if wait:
+            self.wait_ready()
+
+    def wait_ready(self) -> None:
+        """Block until the service's ready handshake (its endpoints); ServiceStartError
+        when it dies or stays silent for the startup timeout (then it is killed)."""
+        self.info = self._wait_ready(self.startup_timeout)
+        self.endpoint, self.hb_endpoint = self.info["endpoint"], self.info["hb_endpoint"]
 
     def _wait_ready(self, timeout: float) -> dict:
         assert self.popen.stdout is not None
@@ -119,10 +128,16 @@ class ServiceProcess:
             return ""
         return "\n".join(text.splitlines()[-lines:])
 
+    def terminate(self) -> None:
+        """SIGTERM to the process group, without waiting (``stop`` waits)."""
+        if self.popen.poll() is None and not self._terminated:
+            self._signal(signal.SIGTERM)
+            self._terminated = True
+
     def stop(self, grace: float = 3.0) -> int | None:
         """Terminate the process group, kill it after ``grace`` seconds; returns the code."""
         if self.popen.poll() is None:
-            self._signal(signal.SIGTERM)
+            self.terminate()
             try:
                 self.popen.wait(timeout=grace)
             except subprocess.TimeoutExpired:
@@ -188,6 +203,7 @@ class Launcher:
         self.client = client
         self.broker = broker
         self.started: list[Started] = []
+        self._spawned: list[ServiceProcess] = []      # launched, not yet connected
         self._run_keys: keymod.RunKeys | None = None
 
     def start(self, client_cls: type[C], target: str, *, name: str, transport_name: str = "ipc",
@@ -200,6 +216,26 @@ class Launcher:
         ``connect`` skips starting: it connects to a service already running there, an
         address or ``@NAME`` resolved through the broker.
         """
+        return self.start_many([(client_cls, target, {
+            "name": name, "transport_name": transport_name, "bind": bind, "connect": connect,
+            "startup_timeout": startup_timeout, "env": env, "on_client_loss": on_client_loss,
+            "prefix": prefix, "forks": forks})])[0]
+
+    def start_many(self, requests: Sequence[tuple[type[ClientBase], str, dict[str, Any]]]
+                   ) -> list[Any]:
+        """Several services, each ``(client_cls, target, start's keywords)``, started side by
+        side: every child process is launched before the first is waited for, so their
+        imports and kernel loading overlap. The connected clients, in order."""
+        pending = [self._launch(cls, target, **kw) for cls, target, kw in requests]
+        return [self._connect_spawned(*p) if isinstance(p, tuple) else p for p in pending]
+
+    def _launch(self, client_cls: type[C], target: str, *, name: str,
+                transport_name: str = "ipc", bind: str | None = None,
+                connect: str | None = None, startup_timeout: float = 120.0,
+                env: dict[str, str] | None = None, on_client_loss: str = "exit",
+                prefix: Sequence[str] = (), forks: bool = False) -> Any:
+        """A connected client, or for a spawned service ``(client_cls, name, process, curve)``
+        with the process launched and recorded (stop_all ends it) but not yet ready."""
         if connect is not None:
             if connect.startswith("@"):
                 if self.broker is None:
@@ -232,13 +268,23 @@ class Launcher:
         svc_keys, curve = self._spawn_keys(name, bind)
         proc = ServiceProcess(target, name=name, bind=bind, keys=svc_keys,
                               log_dir=self.log_dir, startup_timeout=startup_timeout, env=env,
-                              on_client_loss=on_client_loss, prefix=prefix, forks=forks)
+                              on_client_loss=on_client_loss, prefix=prefix, forks=forks,
+                              wait=False)
+        self._spawned.append(proc)
+        return client_cls, name, proc, curve
+
+    def _connect_spawned(self, client_cls: type[C], name: str, proc: ServiceProcess,
+                         curve: Any) -> C:
+        """The client of a launched service, once it is ready."""
         try:
+            proc.wait_ready()
             client = client_cls.connect(proc.endpoint, hb_endpoint=proc.hb_endpoint,
                                         component=name, curve=curve, process=proc)
         except BaseException:
             proc.stop()
+            self._spawned.remove(proc)
             raise
+        self._spawned.remove(proc)
         self.started.append(Started(name, client, process=proc))
         return client
 
@@ -266,16 +312,24 @@ class Launcher:
         return keymod.user_client_curve()
 
     def stop_all(self) -> None:
-        for s in reversed(self.started):
+        """Every client closed, then every process terminated at once and waited for (they
+        exit side by side), the in-process hosts told to stop."""
+        started = list(reversed(self.started))
+        for s in started:
             try:
                 s.client.close()
             except Exception:  # closing must never stop the cleanup of the others
                 pass
-            if s.process is not None:
-                s.process.stop()
+        procs = [*self._spawned, *(s.process for s in started if s.process is not None)]
+        for p in procs:
+            p.terminate()
+        for p in procs:
+            p.stop()
+        for s in started:
             if s.host is not None:
                 s.host.server.stop_requested.set()
         self.started.clear()
+        self._spawned.clear()
         if self._run_keys is not None:
             self._run_keys.remove()
             self._run_keys = None

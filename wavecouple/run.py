@@ -485,18 +485,23 @@ class _Models:
 
     def start(self, launcher: Launcher, scene: Scene, transport: str, connect: dict[str, str],
               env: dict[str, str] | None) -> None:
+        """The scene's services started side by side (Launcher.start_many)."""
         c = scene.coupling
+        requests: list[tuple[type, str, dict[str, Any]]] = []
         if scene.boussinesq is not None:
-            self.wave = launcher.start(WaveModelClient, c.wave_target, name="wave",
-                                       transport_name=transport, connect=connect.get("wave"),
-                                       env=env)
+            requests.append((WaveModelClient, c.wave_target, {
+                "name": "wave", "transport_name": transport, "connect": connect.get("wave"),
+                "env": env}))
         if scene.sph is not None:
             from components.sph.mpi.launch import sph_launch
 
-            self.sph = launcher.start(ParticleModelClient, name="sph", transport_name=transport,
-                                      connect=connect.get("sph"), env=env,
-                                      **sph_launch(scene.sph.ranks, c.sph_target, transport,
-                                                   connect.get("sph")))
+            kw = sph_launch(scene.sph.ranks, c.sph_target, transport, connect.get("sph"))
+            requests.append((ParticleModelClient, kw.pop("target"), {
+                "name": "sph", "transport_name": transport, "connect": connect.get("sph"),
+                "env": env, **kw}))
+        clients = dict(zip((kw["name"] for _, _, kw in requests),
+                           launcher.start_many(requests), strict=True))
+        self.wave, self.sph = clients.get("wave"), clients.get("sph")
 
     def diagnostics(self) -> dict[str, Any]:
         return _diagnostics(self.wave, self.sph)

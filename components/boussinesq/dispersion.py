@@ -8,7 +8,6 @@ Shallow water: c^2 = g h.
 from __future__ import annotations
 
 import numpy as np
-from scipy.optimize import brentq
 
 from components import linear_waves
 
@@ -46,6 +45,8 @@ def wavenumber(omega: float, h: float, g: float = 9.81, relation: str = "nwogu")
         # Nwogu's omega(k) is monotone but saturates: omega -> k sqrt(g h 0.145) for large kh
         while f(k_hi, h, g) < omega:
             k_hi *= 2.0
+    from scipy.optimize import brentq  # here: scipy.optimize takes 0.8 s to import
+
     return brentq(lambda k: f(k, h, g) - omega, 1e-12 / h, k_hi, xtol=1e-15, rtol=1e-15)
 
 

@@ -20,7 +20,6 @@ from functools import lru_cache
 
 import numpy as np
 import scipy.linalg
-from scipy.optimize import brentq
 
 from .dispersion import ALPHA, wavenumber
 
@@ -120,6 +119,8 @@ def nwogu_solitary_celerity(a_over_h: float, alpha: float = ALPHA) -> float:
         A1 = (c2 - 1) / (3 * den)
         A2 = -((c2 - 1) ** 2) / (2 * c2) * (a1 + 2 * alpha * c2) / den
         return A1 + A2 - a_over_h
+
+    from scipy.optimize import brentq  # here: scipy.optimize takes 0.8 s to import
 
     return brentq(amplitude, 1.0 + 1e-14, 3.0, xtol=1e-15)
 
