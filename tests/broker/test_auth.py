@@ -30,11 +30,13 @@ NOBODY = 65534
 # Run as another user: knows the endpoints and the interface hash (both are no secret),
 # has no keys. argv[1]: JSON list of targets; prints what answered.
 CLIENT = r'''
-import json, os, socket, sys
+import json, os, socket, sys, time
 import msgpack, zmq
 out = {"uid": os.getuid(), "results": []}
 ctx = zmq.Context()
-for t in json.loads(sys.argv[1]):
+targets = json.loads(sys.argv[1])
+socks = []
+for t in targets:                          # every request sent, then all awaited at once
     s = ctx.socket(zmq.DEALER)
     s.setsockopt(zmq.LINGER, 0)
     if t.get("server_key"):                # a CURVE client with a key pair of its own
@@ -49,9 +51,18 @@ for t in json.loads(sys.argv[1]):
         for i, m in enumerate(t["methods"]):
             s.send(msgpack.packb({"v": 1, "id": i + 1, "iface": "Echo", "hash": t["hash"],
                                   "method": m, "args": {}}))
-    answered = bool(s.poll(2500))
+    socks.append(s)
+poller = zmq.Poller()
+for s in socks:
+    poller.register(s, zmq.POLLIN)
+answered, t_end = set(), time.monotonic() + 2.5
+while time.monotonic() < t_end and len(answered) < len(socks):
+    for s, _ in poller.poll(max(1, int(1000 * (t_end - time.monotonic())))):
+        answered.add(socks.index(s))
+        poller.unregister(s)
+for i, (t, s) in enumerate(zip(targets, socks)):
     s.close(0)
-    r = {"endpoint": t["endpoint"], "hb": t["hb"], "answered": answered}
+    r = {"endpoint": t["endpoint"], "hb": t["hb"], "answered": i in answered}
     if t["endpoint"].startswith("ipc://"):
         u = socket.socket(socket.AF_UNIX)
         try:

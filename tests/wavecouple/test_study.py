@@ -83,7 +83,9 @@ def test_the_reference_uncertainty_comes_from_its_run_at_twice_the_dr(tmp_path) 
 
 
 def test_quick_study_on_a_tiny_scene(tmp_path) -> None:
-    """The whole speed-accuracy pipeline on a tiny coupled scene: CSV and chart."""
+    """The whole speed-accuracy pipeline on a tiny coupled scene: CSV and chart (every
+    variant's services in its `wavecouple run` process: the transports are tested elsewhere,
+    the study's own work here)."""
     import csv
     from pathlib import Path
 
@@ -93,7 +95,8 @@ def test_quick_study_on_a_tiny_scene(tmp_path) -> None:
     cfg = Path(__file__).resolve().parents[2] / "configs" / "flat_bottom.toml"
     base = load(cfg, ["scene.duration=0.6", "sph.dr=0.025", "sph.x1=1.2",
                       "gauges=[{name = 'a', x = -2.0}, {name = 'b', x = 0.5}]",
-                      "probes=[{name = 'p', x = 0.6, z = -0.3}]"])
+                      "probes=[{name = 'p', x = 0.6, z = -0.3}]",
+                      "coupling.transport='library'"])
     rows = speed_accuracy.run(base, tmp_path, quick=True, jobs=2)
     assert (tmp_path / "speed_accuracy.png").stat().st_size > 10_000
     table = list(csv.DictReader((tmp_path / "study.csv").open()))

@@ -89,8 +89,10 @@ class Column:
         c = self.centre
         return s["au"][c] + self.gx, s["dk"][c], s["deps"][c]
 
-    def run(self, t_end: float, cfl: float = 0.1) -> None:
-        """Heun (RK2) steps with dt = cfl min(h^2 / nu_eff, k / eps)."""
+    def run(self, t_end: float, cfl: float = 0.25) -> None:
+        """Heun (RK2) steps with dt = cfl min(h^2 / nu_eff, k / eps). The developed column
+        of the test (150 s) is the same at cfl 0.1, 0.2, 0.25 and 0.3 within 3e-6 in u*/u*_ref
+        and 3e-6 m/s in u; at 0.4 u moves by 7e-4 m/s."""
         s = self.store
         h = self.params["h"]
         while self.t < t_end - 1e-12:
