@@ -15,8 +15,9 @@ TEST_WORKERS ?= 2
 
 .PHONY: run test bench lint gen docs clean
 
-# the packages come from PyPI through uv (itself from PyPI): it fetches and unpacks them side
-# by side, 9 s against pip's 76 s for the same versions on a fresh venv (docs/results.md §0)
+# the packages come from PyPI through uv (itself from PyPI), which fetches and unpacks them
+# side by side: much faster than pip for the same versions (docs/results.md §0); pip takes
+# over where uv cannot (uv reads no pip.conf, e.g. a proxy's certificate set there)
 $(BIN)/python:
 	$(PY) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
@@ -24,7 +25,8 @@ $(BIN)/python:
 $(STAMP): $(BIN)/python pyproject.toml
 	bash scripts/install_system_deps.sh
 	$(BIN)/python -m uv --version > /dev/null 2>&1 || $(BIN)/python -m pip install --quiet uv
-	$(BIN)/python -m uv pip install --quiet --python $(BIN)/python -e '.[dev]'
+	$(BIN)/python -m uv pip install --quiet --compile-bytecode --python $(BIN)/python \
+		-e '.[dev]' || $(BIN)/python -m pip install --quiet -e '.[dev]'
 	touch $(STAMP)
 
 install: $(STAMP)

@@ -74,15 +74,19 @@ class ServiceProcess:
                                       env={**os.environ, **(env or {})})
         _live.add(self)
         self.pid = self.popen.pid
+        self.bind = bind                    # its socket files, if it dies before its handshake
         self.startup_timeout = startup_timeout
+        self._ready_by = time.monotonic() + startup_timeout
         self._terminated = False
         if wait:
             self.wait_ready()
 
     def wait_ready(self) -> None:
         """Block until the service's ready handshake (its endpoints); ServiceStartError
-        when it dies or stays silent for the startup timeout (then it is killed)."""
-        self.info = self._wait_ready(self.startup_timeout)
+        when it dies or stays silent until the startup timeout, counted from the launch
+        (then it is killed)."""
+        # at least a second: a handshake already in the pipe is read even when late
+        self.info = self._wait_ready(max(self._ready_by - time.monotonic(), 1.0))
         self.endpoint, self.hb_endpoint = self.info["endpoint"], self.info["hb_endpoint"]
 
     def _wait_ready(self, timeout: float) -> dict:
@@ -103,15 +107,18 @@ class ServiceProcess:
                             return json.loads(line[len(READY_PREFIX):])
                 elif self.popen.poll() is not None:
                     break
-            code = self.popen.wait(timeout=5) if self.popen.poll() is None and \
-                time.monotonic() >= t_end else self.popen.poll()
+            try:              # stdout closed (it is exiting) or the time is up: its code
+                code = self.popen.wait(timeout=5)
+            except subprocess.TimeoutExpired:
+                code = None
         finally:
             sel.close()
         if code is None:
             tail = self.stderr_tail()
             self.kill()
             raise ServiceStartError(self.name, None, tail,
-                                    f"no ready handshake within {timeout:g} s ({self.target})")
+                                    f"no ready handshake within {self.startup_timeout:g} s "
+                                    f"of its launch ({self.target})")
         raise ServiceStartError(self.name, code, self.stderr_tail() or buf.decode(errors="replace"),
                                 f"failed to start {self.target}")
 
@@ -166,8 +173,10 @@ class ServiceProcess:
             self.popen.stdout.close()
         if not self._log.closed:
             self._log.close()
-        transport.cleanup_endpoint(getattr(self, "endpoint", ""))
-        transport.cleanup_endpoint(getattr(self, "hb_endpoint", ""))
+        endpoint = getattr(self, "endpoint", self.bind)
+        transport.cleanup_endpoint(endpoint)
+        transport.cleanup_endpoint(getattr(self, "hb_endpoint",
+                                           transport.heartbeat_endpoint(endpoint)))
         if self._own_logs is not None:
             shutil.rmtree(self._own_logs, ignore_errors=True)
         _live.discard(self)
@@ -227,7 +236,19 @@ class Launcher:
         side: every child process is launched before the first is waited for, so their
         imports and kernel loading overlap. The connected clients, in order."""
         pending = [self._launch(cls, target, **kw) for cls, target, kw in requests]
-        return [self._connect_spawned(*p) if isinstance(p, tuple) else p for p in pending]
+        try:
+            return [self._connect_spawned(*p) if isinstance(p, tuple) else p for p in pending]
+        except BaseException:        # one failed or Ctrl-C: the others launched end at once
+            self._stop_spawned()
+            raise
+
+    def _stop_spawned(self) -> None:
+        """The launched services not yet connected: all terminated, then waited for."""
+        procs, self._spawned = self._spawned, []
+        for p in procs:
+            p.terminate()
+        for p in procs:
+            p.stop()
 
     def _launch(self, client_cls: type[C], target: str, *, name: str,
                 transport_name: str = "ipc", bind: str | None = None,
@@ -281,11 +302,11 @@ class Launcher:
             client = client_cls.connect(proc.endpoint, hb_endpoint=proc.hb_endpoint,
                                         component=name, curve=curve, process=proc)
         except BaseException:
-            proc.stop()
             self._spawned.remove(proc)
+            proc.stop()
             raise
+        self.started.append(Started(name, client, process=proc))   # tracked before untracked
         self._spawned.remove(proc)
-        self.started.append(Started(name, client, process=proc))
         return client
 
     def _spawn_keys(self, name: str, bind: str) -> tuple[Path | None, Any]:
@@ -314,25 +335,31 @@ class Launcher:
     def stop_all(self) -> None:
         """Every client closed, then every process terminated at once and waited for (they
         exit side by side), the in-process hosts told to stop."""
-        started = list(reversed(self.started))
-        for s in started:
+        started, self.started = list(reversed(self.started)), []
+        procs, self._spawned = [*self._spawned, *(s.process for s in started
+                                                  if s.process is not None)], []
+        try:
+            for s in started:
+                try:
+                    s.client.close()
+                except Exception:  # closing must never stop the cleanup of the others
+                    pass
+            for p in procs:
+                p.terminate()
+        finally:                   # a second Ctrl-C while waiting still ends every one
             try:
-                s.client.close()
-            except Exception:  # closing must never stop the cleanup of the others
-                pass
-        procs = [*self._spawned, *(s.process for s in started if s.process is not None)]
-        for p in procs:
-            p.terminate()
-        for p in procs:
-            p.stop()
-        for s in started:
-            if s.host is not None:
-                s.host.server.stop_requested.set()
-        self.started.clear()
-        self._spawned.clear()
-        if self._run_keys is not None:
-            self._run_keys.remove()
-            self._run_keys = None
+                for p in procs:
+                    p.stop()
+            finally:
+                for p in procs:
+                    if p.poll() is None:
+                        p.kill()
+                for s in started:
+                    if s.host is not None:
+                        s.host.server.stop_requested.set()
+                if self._run_keys is not None:
+                    self._run_keys.remove()
+                    self._run_keys = None
 
     def __enter__(self) -> Launcher:
         return self

@@ -100,6 +100,36 @@ def test_startup_error_is_readable(tmp_path) -> None:
         ServiceProcess("no-colon", name="bad", bind=default_endpoint("ipc"), log_dir=tmp_path)
 
 
+def _echo_pids() -> set[int]:
+    return {p.pid for p in psutil.Process().children(recursive=True)
+            if p.status() != psutil.STATUS_ZOMBIE and TARGET in " ".join(p.cmdline())}
+
+
+def test_services_started_side_by_side_answer_and_a_failed_one_ends_the_others(
+        tmp_path) -> None:
+    """Launcher.start_many: two services launched before either is waited for both answer;
+    when the first of three fails to start, the two launched after it are ended at once (no
+    process, no ipc socket file left), and the error names the failed one."""
+    with Launcher(log_dir=tmp_path / "ok") as launcher:
+        a, b = launcher.start_many([(EchoClient, TARGET, {"name": n, "transport_name": t})
+                                    for n, t in (("a", "ipc"), ("b", "tcp"))])
+        a.setup({})
+        b.setup({})
+        assert a.advance(2) == 2 and b.advance(3) == 3
+        assert len(_echo_pids()) == 2
+    assert _echo_pids() == set()
+    launcher = Launcher(log_dir=tmp_path / "bad")
+    requests = [(EchoClient, "tests.broker.nosuch:Thing", {"name": "bad"}),
+                (EchoClient, TARGET, {"name": "c"}), (EchoClient, TARGET, {"name": "d"})]
+    with pytest.raises(ServiceStartError, match="(?s)exit code 1.*cannot import module"):
+        launcher.start_many(requests)
+    assert launcher.started == [] and launcher._spawned == []
+    assert _echo_pids() == set()                       # ended without the Launcher's exit
+    sockets = [f for f in os.listdir(os.path.dirname(default_endpoint("ipc")[len("ipc://"):]))
+               if f.startswith(("c-", "d-"))]
+    assert sockets == []
+
+
 _CLIENT = textwrap.dedent("""
     import sys, time
     from broker.launcher import Launcher, ServiceProcess
