@@ -43,7 +43,7 @@ test: $(STAMP)
 	@# once) rather than in every xdist worker at the same time
 	@d=$$(mktemp -d) && $(BIN)/wavecouple run $(SCENE) --out $$d/warm --set scene.duration=1.0 \
 		> $$d/log 2>&1 || { cat $$d/log; rm -rf $$d; exit 1; }; rm -rf $$d
-	$(BIN)/python -m pytest -q -n $(TEST_WORKERS)
+	$(BIN)/python -m pytest -q -n $(TEST_WORKERS) --dist loadgroup
 
 bench: $(STAMP)
 	$(BIN)/python benchmarks/bench_rpc.py

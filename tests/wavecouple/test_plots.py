@@ -103,9 +103,10 @@ def _run_folder(root: Path) -> Path:
     return root
 
 
-@pytest.fixture()
-def figs(tmp_path: Path):
-    out = plots.figures(_run_folder(tmp_path / "run"), n_times=2)
+@pytest.fixture(scope="module")
+def figs(tmp_path_factory):
+    """The figures of one run folder, drawn once: the tests below only inspect them."""
+    out = plots.figures(_run_folder(tmp_path_factory.mktemp("figs") / "run"), n_times=2)
     yield out
     for f in out.values():
         plt.close(f)
