@@ -207,6 +207,12 @@ class BoussinesqService(WaveModelService):
             if path == "state.ends":
                 _check_ends(check, got, path, coupled)
                 return True
+            if path.startswith("state.monitor.breaking.") and (ref is None or got is None):
+                # where and when of the breaking indicator: none until a step sees a wave,
+                # so a checkpoint of still water restores into a model that has seen one
+                if not (got is None or isinstance(got, bool | int | float | str)):
+                    check.add(f"{path} = {got!r}: expected a number, a text or none")
+                return True
             return False
 
         def array(path, ref, got):

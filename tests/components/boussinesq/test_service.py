@@ -79,6 +79,25 @@ def test_nwogu_over_ipc_with_checkpoint_through_the_wire():
         assert a.diagnostics()["gauges"]["eta"] == b.diagnostics()["gauges"]["eta"]
 
 
+def test_a_still_water_checkpoint_restores_into_a_model_that_has_seen_the_wave():
+    """The implicit coupler rolls the wave model back to the window's start: a checkpoint
+    taken before any wave (the breaking indicator's positions still none) restores into
+    the same model after it stepped through a wave (positions set), and continues as the
+    model that never left it."""
+    scene = load("flat_bottom_bsq.toml")
+    a, b = BoussinesqService(), BoussinesqService()
+    a.setup(copy.deepcopy(scene))
+    b.setup(copy.deepcopy(scene))
+    state = a.checkpoint()                          # at t = 0: no step has seen a wave
+    a.advance(1.0)
+    assert a.diagnostics()["breaking"]["x_slope_max"] is not None
+    a.restore(state)
+    a.advance(1.0)
+    b.advance(1.0)
+    np.testing.assert_array_equal(a.fields().eta, b.fields().eta)
+    assert a.diagnostics()["breaking"] == b.diagnostics()["breaking"]
+
+
 def test_two_way_coupled_end_over_the_interface():
     scene = load("flat_bottom_bsq.toml")
     svc = BoussinesqService()
