@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import faulthandler
+import signal
 import sys
 from enum import StrEnum
 from pathlib import Path
@@ -41,7 +43,10 @@ class _Typer(typer.Typer):
 
     def __call__(self, *args: Any, **kw: Any) -> Any:
         """The command line: an error no command anticipated is one line naming its type
-        and message, exit code 1; its traceback only with --debug."""
+        and message, exit code 1; its traceback only with --debug. SIGUSR1 prints every
+        thread's stack to stderr (where a run that does not respond is waiting)."""
+        if hasattr(signal, "SIGUSR1"):
+            faulthandler.register(signal.SIGUSR1, all_threads=True)
         try:
             return super().__call__(*args, **kw)
         except Exception as e:

@@ -326,6 +326,9 @@ def test_no_orphans_and_no_fd_growth_over_20_cycles() -> None:
     """20 start-stop cycles (ipc and tcp in turn): a leak of one descriptor in either kind
     of cycle would show as 10 or more; 4 is the slack for lazily opened resources."""
     me = psutil.Process()
+    # children of earlier tests in this worker (multiprocessing's resource tracker after a
+    # dask cluster, say) are not this test's
+    before = {p.pid for p in me.children(recursive=True)}
     for _ in range(3):                              # warm up lazily created resources
         with Launcher() as launcher:
             launcher.start(EchoClient, TARGET, name="w", transport_name="ipc").setup({})
@@ -338,7 +341,8 @@ def test_no_orphans_and_no_fd_growth_over_20_cycles() -> None:
             c.setup({})
             log_dirs.append(launcher.started[-1].process.log_path.parent)
     time.sleep(0.2)
-    alive = [p for p in me.children(recursive=True) if p.status() != psutil.STATUS_ZOMBIE]
+    alive = [p for p in me.children(recursive=True)
+             if p.pid not in before and p.status() != psutil.STATUS_ZOMBIE]
     assert alive == []
     assert me.num_fds() - fds0 <= 4, (fds0, me.num_fds())
     assert not [d for d in log_dirs if d.exists()], "stderr folders outlived their services"

@@ -110,7 +110,15 @@ def test_ctrl_c_interrupts_cleanly(tmp_path: Path, sig: int, why: str) -> None:
     _wait_rows(tmp_path / "gauges.csv", 20)
     kids = psutil.Process(proc.pid).children(recursive=True)
     proc.send_signal(sig)
-    proc.wait(30)
+    try:
+        proc.wait(30)
+    except subprocess.TimeoutExpired:       # where it waits: every thread's stack (SIGUSR1)
+        proc.send_signal(signal.SIGUSR1)
+        time.sleep(1.0)
+        proc.kill()
+        _, err = proc.communicate()
+        alive = [" ".join(k.cmdline())[-90:] for k in kids if k.is_running()]
+        pytest.fail(f"no exit 30 s after {why}; children alive: {alive}; stderr:\n{err[-6000:]}")
     assert proc.returncode == (143 if sig == signal.SIGTERM else 130)   # 128 + the signal
     s = json.loads((tmp_path / "summary.json").read_text())
     assert s["status"] == "interrupted" and why in s["reason"]
