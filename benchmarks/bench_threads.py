@@ -14,6 +14,11 @@ sleep), ``libgomp-default`` (300 000 iterations), ``active`` (spin without limit
 ``--load K`` starts K busy loops at normal priority (each ends by itself after
 ``--load-s`` seconds) to measure the same on a box with other work.
 
+``--paired K`` measures the efficiency K times from adjacent pairs of processes (1 thread,
+then 2 threads, then the next pair): on a host whose speed drifts between minutes (this
+box: the same code 0.63-0.93 between invocations), a pair sees the same host, so the
+spread of the K paired values is the measurement's own, and their median the estimate.
+
     .venv/bin/python benchmarks/bench_threads.py                 # idle box
     .venv/bin/python benchmarks/bench_threads.py --load 1 \
         --out benchmarks/results/bench_threads_load1.json
@@ -67,6 +72,32 @@ def measure(dr: float, steps: int, threads: int, policy: str, repeats: int) -> d
     return out
 
 
+def paired(dr: float, steps: int, policy: str, k: int) -> dict:
+    """``k`` adjacent (1-thread, 2-thread) process pairs: each pair's efficiency T1 / (2 T2),
+    their median, quartiles and range, and the efficiency of the best times of all."""
+    spec = {"dr": dr, "walls": "dummy", "steps": steps, "omp": policy, "warm": 20}
+    t1, t2 = [], []
+    for _ in range(k):
+        for threads, out in ((1, t1), (2, t2)):
+            r = run_once({**spec, "threads": threads})
+            if "error" in r:
+                raise RuntimeError(f"dr {dr} threads {threads} {policy}: {r['error']}")
+            out.append(r["s_per_step"])
+            n = r["particles"]
+    eff = sorted(a / (2 * b) for a, b in zip(t1, t2, strict=True))
+    q = statistics.quantiles(eff, n=4) if k >= 2 else [eff[0]] * 3
+    res = {"dr": dr, "particles": n, "policy": policy, "pairs": k, "steps": steps,
+           "s_per_step_1": t1, "s_per_step_2": t2,
+           "efficiency_median": round(statistics.median(eff), 3),
+           "efficiency_quartiles": [round(q[0], 3), round(q[2], 3)],
+           "efficiency_range": [round(eff[0], 3), round(eff[-1], 3)],
+           "efficiency_of_best_times": round(min(t1) / (2 * min(t2)), 3)}
+    print(f"# dr {dr} N {n} {policy}, {k} pairs: efficiency median "
+          f"{res['efficiency_median']}, quartiles {res['efficiency_quartiles']}, range "
+          f"{res['efficiency_range']}", file=sys.stderr, flush=True)
+    return res
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--policies", default="tbb,passive,spin:10000,active")
@@ -74,6 +105,8 @@ def main() -> None:
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--load", type=int, default=0, help="busy processes beside the runs")
     ap.add_argument("--load-s", type=float, default=1800.0)
+    ap.add_argument("--paired", type=int, default=0, metavar="K",
+                    help="K adjacent 1/2-thread process pairs per case and policy instead")
     ap.add_argument("--out", default=str(OUT))
     a = ap.parse_args()
     cases = [(float(c.split(":")[0]), int(c.split(":")[1])) for c in a.cases.split(",")]
@@ -83,6 +116,10 @@ def main() -> None:
            "background_busy_processes": a.load,
            "metric": "wall s per step of the dam break (bench_sph), best of the repeats; "
                      "efficiency = T1 / (2 T2) per policy"}
+    if a.paired:
+        res["metric"] = (f"wall s per step of the dam break (bench_sph), {a.paired} adjacent "
+                         "pairs of processes (1 thread, 2 threads); efficiency T1 / (2 T2) "
+                         "per pair: median, quartiles, range")
     load = start_load(a.load, a.load_s)
     try:
         if load:
@@ -90,6 +127,9 @@ def main() -> None:
         runs, summary = [], []
         for dr, steps in cases:
             for pol in a.policies.split(","):
+                if a.paired:
+                    summary.append(paired(dr, steps, pol, a.paired))
+                    continue
                 one = measure(dr, steps, 1, pol, a.repeats)
                 two = measure(dr, steps, 2, pol, a.repeats)
                 runs += [one, two]

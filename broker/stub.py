@@ -147,8 +147,16 @@ def _handshake(endpoint: str, iface: Interface, component: str,
     lim = wire.DEFAULT_LIMITS
     sock = transport.connect_dealer(endpoint, identity=b"hs" + time.time_ns().to_bytes(8, "big"),
                                     curve=curve, ctx=ctx, max_msg_bytes=lim.max_frame_bytes)
+    no_answer = (f"no answer from {endpoint} within {timeout:g} s (wrong address, service not "
+                 "running, or its CurveZMQ keys refused this client)")
     try:
-        sock.send_multipart(wire.request(0, iface.name, iface.hash, "_describe", {}))
+        # a DEALER whose only connection failed its CURVE handshake has no peer and is not
+        # reconnected: its send would block for ever, so it is bounded by the timeout too
+        sock.setsockopt(zmq.SNDTIMEO, max(int(timeout * 1000), 1))
+        try:
+            sock.send_multipart(wire.request(0, iface.name, iface.hash, "_describe", {}))
+        except zmq.Again:
+            raise ConnectError(no_answer) from None
         t_end = time.monotonic() + timeout
         while time.monotonic() < t_end:
             if process is not None and (code := process.poll()) is not None:
@@ -165,7 +173,6 @@ def _handshake(endpoint: str, iface: Interface, component: str,
                         f"interface mismatch at {endpoint}: client speaks {iface.name} "
                         f"{iface.version} (hash {iface.hash[:12]}); {err.get('message')}")
                 raise ConnectError(f"{endpoint}: handshake refused: {err.get('message')}")
-        raise ConnectError(f"no answer from {endpoint} within {timeout:g} s (wrong address, "
-                           "service not running, or its CurveZMQ keys refused this client)")
+        raise ConnectError(no_answer)
     finally:
         sock.close(0)

@@ -140,3 +140,33 @@ def test_describe_names_the_interface(spawned) -> None:
     assert d["interface"] == "Echo" and d["version"] == "1.2.0" and d["pid"] == proc.pid
     assert d["hash"] == client.INTERFACE.hash and d["state"] == "ready"
     assert d["methods"]["advance"]["advances"] is True
+
+
+def test_a_handshake_whose_send_would_block_is_no_answer_within_the_timeout(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    """A DEALER with no peer (its only connection refused at the CURVE handshake and not
+    reconnected: seen once in a fresh-clone suite, hanging a test for 600 s) blocks on send;
+    the handshake bounds the send by its timeout and says no answer."""
+    import socket
+    import time
+
+    import zmq
+
+    from broker import transport
+    from broker.errors import ConnectError
+
+    with socket.socket() as s:                        # a loopback port nobody listens on
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    def no_peer(endpoint, **kw):                       # IMMEDIATE: no queue without a peer
+        sock = transport.context().socket(zmq.DEALER)
+        sock.setsockopt(zmq.LINGER, 0)
+        sock.setsockopt(zmq.IMMEDIATE, 1)
+        sock.connect(endpoint)
+        return sock
+
+    monkeypatch.setattr(transport, "connect_dealer", no_peer)
+    t0 = time.monotonic()
+    with pytest.raises(ConnectError, match="no answer from"):
+        EchoClient.connect(f"tcp://127.0.0.1:{port}", connect_timeout=0.5)
+    assert time.monotonic() - t0 < 5.0
