@@ -167,24 +167,43 @@ class Terminated(KeyboardInterrupt):
     stopped and its files closed, as on Ctrl-C (batch systems send SIGTERM at their limit)."""
 
 
+@dataclass
+class _Signals:
+    """What came during the run: SIGTERM, SIGINT."""
+
+    terminated: threading.Event
+    interrupted: threading.Event
+
+
 @contextlib.contextmanager
-def _sigterm_interrupts() -> Iterator[threading.Event]:
-    """SIGTERM raises Terminated; the event it sets lets the window loop raise it again,
-    since an exception raised by a handler that fires inside a finaliser is dropped."""
-    seen = threading.Event()
+def _sigterm_interrupts() -> Iterator[_Signals]:
+    """SIGTERM raises Terminated, and SIGINT (unless it is ignored, as a background job's
+    is) KeyboardInterrupt; the events they set let the window loop raise them again, since
+    an exception raised by a handler that fires inside a finaliser is dropped (a Ctrl-C
+    run then went on: seen in a fresh-clone suite)."""
+    seen = _Signals(threading.Event(), threading.Event())
     if threading.current_thread() is not threading.main_thread():
         yield seen                                # signals reach the main thread only
         return
 
-    def handler(signum: int, frame: Any) -> None:
-        seen.set()
+    def on_term(signum: int, frame: Any) -> None:
+        seen.terminated.set()
         raise Terminated(f"signal {signum}")
 
-    previous = signal.signal(signal.SIGTERM, handler)
+    def on_int(signum: int, frame: Any) -> None:
+        seen.interrupted.set()
+        raise KeyboardInterrupt(f"signal {signum}")
+
+    previous = signal.signal(signal.SIGTERM, on_term)
+    previous_int = signal.getsignal(signal.SIGINT)
+    if previous_int is signal.default_int_handler:
+        signal.signal(signal.SIGINT, on_int)
     try:
         yield seen
     finally:
         signal.signal(signal.SIGTERM, previous)
+        if previous_int is signal.default_int_handler:
+            signal.signal(signal.SIGINT, previous_int)
 
 
 @contextlib.contextmanager
@@ -344,7 +363,7 @@ def _execute(scene: Scene, out: Path, *, transport: str | None, connect: dict[st
     with _numba_threads(threads, transport, connect) as thread_env, \
             Launcher(log_dir=log_dir, keys=keys, client=client,
                      broker=broker or c.broker) as launcher, \
-            _sigterm_interrupts() as terminated:
+            _sigterm_interrupts() as signals:
         try:
             t_setup = time.perf_counter()
             bar.compiling()               # numba compiles in the services' setup
@@ -358,7 +377,7 @@ def _execute(scene: Scene, out: Path, *, transport: str | None, connect: dict[st
             writers.open(scene, settings, coupler, models.sph,
                          float(ckpt["state"]["t"]) if ckpt is not None else None,
                          prov)
-            observe = _Observer(writers, book, coupler, bar, terminated, stop_after_windows,
+            observe = _Observer(writers, book, coupler, bar, signals, stop_after_windows,
                                 t_start)
             if ckpt is None:
                 observe(coupler.initial_window())
@@ -539,14 +558,14 @@ def _restore(coupler: Coupler, ckpt: dict) -> None:
 @dataclass
 class _Observer:
     """Called after every window: its outputs written, summary.json and the progress brought
-    up to it; then the run ends if SIGTERM came during the window (the handler's own
+    up to it; then the run ends if SIGTERM or SIGINT came during the window (the handler's own
     exception may have been dropped) or at ``stop_after_windows``."""
 
     writers: RunWriters
     book: _SummaryBook
     coupler: Coupler
     bar: Any
-    terminated: threading.Event
+    signals: _Signals
     stop_after_windows: int | None
     t_start: float
 
@@ -554,8 +573,10 @@ class _Observer:
         self.writers.write(w)
         self.book.window(w, self.coupler.totals, time.perf_counter() - self.t_start)
         self.bar.update(w)
-        if self.terminated.is_set():
+        if self.signals.terminated.is_set():
             raise Terminated("SIGTERM")
+        if self.signals.interrupted.is_set():
+            raise KeyboardInterrupt("SIGINT")
         if self.stop_after_windows is not None and w.n >= self.stop_after_windows:
             raise KeyboardInterrupt("stop_after_windows")
 

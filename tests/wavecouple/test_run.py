@@ -210,3 +210,29 @@ def test_version() -> None:
 
     r = CliRunner().invoke(app, ["--version"])
     assert r.exit_code == 0 and r.output.strip() == f"wavecouple {version('wavecouple')}"
+
+
+@pytest.mark.filterwarnings("ignore::pytest.PytestUnraisableExceptionWarning")
+def test_a_sigint_whose_exception_a_finaliser_dropped_still_ends_the_run() -> None:
+    """A handler that fires inside a finaliser has its exception dropped: the run's
+    SIGINT handler also sets an event, which the window loop turns into the interrupt
+    (a fresh-clone suite saw a Ctrl-C run go on). SIGINT as from a terminal: a suite
+    started in the background has it ignored, and then the run leaves it so."""
+    from wavecouple import run as runmod
+
+    class Finalised:
+        def __del__(self) -> None:
+            signal.raise_signal(signal.SIGINT)        # the handler's exception is dropped
+
+    outer = signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        with runmod._sigterm_interrupts() as signals:
+            f = Finalised()
+            del f
+            assert signals.interrupted.is_set() and not signals.terminated.is_set()
+        assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+        with runmod._sigterm_interrupts():
+            assert signal.getsignal(signal.SIGINT) == signal.SIG_IGN
+    finally:
+        signal.signal(signal.SIGINT, outer)
