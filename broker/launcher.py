@@ -182,10 +182,34 @@ class ServiceProcess:
         _live.discard(self)
 
 
+def _end(procs: Sequence[ServiceProcess]) -> None:
+    """Every process terminated at once, then each waited for (they exit side by side);
+    killed if a second Ctrl-C cuts the waiting short."""
+    try:
+        for p in procs:
+            p.terminate()
+        for p in procs:
+            p.stop()
+    finally:
+        for p in procs:
+            if p.poll() is None:
+                p.kill()
+
+
 @atexit.register
 def _stop_leftovers() -> None:
     for proc in list(_live):
         proc.stop(grace=1.0)
+
+
+@dataclass
+class _Pending:
+    """A spawned service launched (recorded in Launcher._spawned) but not yet connected."""
+
+    client_cls: type
+    name: str
+    process: ServiceProcess
+    curve: Any
 
 
 @dataclass
@@ -235,28 +259,22 @@ class Launcher:
         """Several services, each ``(client_cls, target, start's keywords)``, started side by
         side: every child process is launched before the first is waited for, so their
         imports and kernel loading overlap. The connected clients, in order."""
-        pending = [self._launch(cls, target, **kw) for cls, target, kw in requests]
+        launched = [self._launch(cls, target, **kw) for cls, target, kw in requests]
         try:
-            return [self._connect_spawned(*p) if isinstance(p, tuple) else p for p in pending]
+            return [self._connect_spawned(p) if isinstance(p, _Pending) else p
+                    for p in launched]
         except BaseException:        # one failed or Ctrl-C: the others launched end at once
-            self._stop_spawned()
+            procs, self._spawned = self._spawned, []
+            _end(procs)
             raise
-
-    def _stop_spawned(self) -> None:
-        """The launched services not yet connected: all terminated, then waited for."""
-        procs, self._spawned = self._spawned, []
-        for p in procs:
-            p.terminate()
-        for p in procs:
-            p.stop()
 
     def _launch(self, client_cls: type[C], target: str, *, name: str,
                 transport_name: str = "ipc", bind: str | None = None,
                 connect: str | None = None, startup_timeout: float = 120.0,
                 env: dict[str, str] | None = None, on_client_loss: str = "exit",
                 prefix: Sequence[str] = (), forks: bool = False) -> Any:
-        """A connected client, or for a spawned service ``(client_cls, name, process, curve)``
-        with the process launched and recorded (stop_all ends it) but not yet ready."""
+        """A connected client, or for a spawned service its :class:`_Pending`: the process
+        launched and recorded (stop_all ends it) but not yet ready."""
         if connect is not None:
             if connect.startswith("@"):
                 if self.broker is None:
@@ -292,20 +310,20 @@ class Launcher:
                               on_client_loss=on_client_loss, prefix=prefix, forks=forks,
                               wait=False)
         self._spawned.append(proc)
-        return client_cls, name, proc, curve
+        return _Pending(client_cls, name, proc, curve)
 
-    def _connect_spawned(self, client_cls: type[C], name: str, proc: ServiceProcess,
-                         curve: Any) -> C:
+    def _connect_spawned(self, p: _Pending) -> Any:
         """The client of a launched service, once it is ready."""
+        proc = p.process
         try:
             proc.wait_ready()
-            client = client_cls.connect(proc.endpoint, hb_endpoint=proc.hb_endpoint,
-                                        component=name, curve=curve, process=proc)
+            client = p.client_cls.connect(proc.endpoint, hb_endpoint=proc.hb_endpoint,
+                                          component=p.name, curve=p.curve, process=proc)
         except BaseException:
             self._spawned.remove(proc)
             proc.stop()
             raise
-        self.started.append(Started(name, client, process=proc))   # tracked before untracked
+        self.started.append(Started(p.name, client, process=proc))  # tracked before untracked
         self._spawned.remove(proc)
         return client
 
@@ -344,16 +362,10 @@ class Launcher:
                     s.client.close()
                 except Exception:  # closing must never stop the cleanup of the others
                     pass
-            for p in procs:
-                p.terminate()
         finally:                   # a second Ctrl-C while waiting still ends every one
             try:
-                for p in procs:
-                    p.stop()
+                _end(procs)
             finally:
-                for p in procs:
-                    if p.poll() is None:
-                        p.kill()
                 for s in started:
                     if s.host is not None:
                         s.host.server.stop_requested.set()

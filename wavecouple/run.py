@@ -176,7 +176,7 @@ class _Signals:
 
 
 @contextlib.contextmanager
-def _sigterm_interrupts() -> Iterator[_Signals]:
+def _interrupting_signals() -> Iterator[_Signals]:
     """SIGTERM raises Terminated, and SIGINT (unless it is ignored, as a background job's
     is) KeyboardInterrupt; the events they set let the window loop raise them again, since
     an exception raised by a handler that fires inside a finaliser is dropped (a Ctrl-C
@@ -363,7 +363,7 @@ def _execute(scene: Scene, out: Path, *, transport: str | None, connect: dict[st
     with _numba_threads(threads, transport, connect) as thread_env, \
             Launcher(log_dir=log_dir, keys=keys, client=client,
                      broker=broker or c.broker) as launcher, \
-            _sigterm_interrupts() as signals:
+            _interrupting_signals() as signals:
         try:
             t_setup = time.perf_counter()
             bar.compiling()               # numba compiles in the services' setup

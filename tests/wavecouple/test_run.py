@@ -226,13 +226,13 @@ def test_a_sigint_whose_exception_a_finaliser_dropped_still_ends_the_run() -> No
 
     outer = signal.signal(signal.SIGINT, signal.default_int_handler)
     try:
-        with runmod._sigterm_interrupts() as signals:
+        with runmod._interrupting_signals() as signals:
             f = Finalised()
             del f
             assert signals.interrupted.is_set() and not signals.terminated.is_set()
         assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
         signal.signal(signal.SIGINT, signal.SIG_IGN)
-        with runmod._sigterm_interrupts():
+        with runmod._interrupting_signals():
             assert signal.getsignal(signal.SIGINT) == signal.SIG_IGN
     finally:
         signal.signal(signal.SIGINT, outer)
