@@ -113,26 +113,29 @@ def fit_shift(Ts: np.ndarray, Zs: np.ndarray) -> dict:
 
 
 def standing_wave_scene(n_depth: int, h: float = 0.5, length: float = 1.0,
-                        h_over_dr: float | None = None) -> dict:
-    """Closed tank, still water h deep; ``h_over_dr`` None keeps the scene default."""
+                        h_over_dr: float | None = None, sph_set: dict | None = None) -> dict:
+    """Closed tank, still water h deep; ``h_over_dr`` None keeps the scene default;
+    ``sph_set``: [sph] keys replacing the case's (e.g. slip, alpha)."""
     sph = {"x0": 0.0, "x1": length, "dr": h / n_depth, "c0": 20.0, "z1": 0.3 * h,
            "walls": "dummy", "viscosity": "artificial", "alpha": 0.02, "slip": "free-slip",
            "fluid": [{"box": [0.0, -h, length, 0.0]}]}
     if h_over_dr is not None:
         sph["h_over_dr"] = h_over_dr
+    sph.update(sph_set or {})
     return {"scene": {"g": 9.81},
             "bathymetry": {"points": [[-1.0, -h], [length + 1.0, -h]]}, "sph": sph}
 
 
 def standing_wave(n_depth: int = 12, h_over_dr: float | None = None, periods: float = 4.0,
-                  a: float = 0.01, h: float = 0.5, length: float = 1.0) -> dict:
+                  a: float = 0.01, h: float = 0.5, length: float = 1.0,
+                  sph_set: dict | None = None) -> dict:
     """The gravest sloshing mode of a closed tank, linear (a/h = 0.02, kh = pi h / length):
     started from still water with the mode's velocity field, eta = a cos(kx) sin(wt) with
     omega^2 = g k tanh(kh), k = pi / length (potential theory). Measures the frequency
     (least-squares fit of a sinusoid, scanning omega) and the amplitude in the first and
     last period, from the antisymmetric part of the surface at x = 0.2 and length - 0.2.
     """
-    s = Solver(params_from_scene(standing_wave_scene(n_depth, h, length, h_over_dr)))
+    s = Solver(params_from_scene(standing_wave_scene(n_depth, h, length, h_over_dr, sph_set)))
     k = math.pi / length
     om = frequency(k, h)
     st = s.store
@@ -160,7 +163,7 @@ def standing_wave(n_depth: int = 12, h_over_dr: float | None = None, periods: fl
             best = (r, float(w))
     a_g = a * math.cos(k * xg[0])
     return {"n_depth": n_depth, "h_over_dr": s.p.h_over_dr, "particles": int(n),
-            "omega_theory": om, "omega_ratio": best[1] / om,
+            "dr": s.p.dr, "c0": s.p.c0, "alpha": s.p.alpha, "k": k, "omega_theory": om, "omega_ratio": best[1] / om,
             "amp_first": float(np.abs(y[t <= T]).max() / a_g),
             "amp_last": float(np.abs(y[t >= (periods - 1) * T]).max() / a_g),
             "t": t.tolist(), "y": (y / a_g).tolist()}

@@ -166,3 +166,21 @@ def test_standing_wave_frequency_coarse():
 @pytest.mark.slow
 def test_standing_wave_frequency_h_over_25():
     check_standing_wave(25, 0.85)
+
+
+def test_wave_damping_is_the_artificial_viscosity_and_no_slip_walls_add_to_it():
+    """The sloshing mode's decay rate against linear viscous theory, 2 nu k^2 with the
+    artificial term's nominal nu = alpha h c0 / 8 (validation/sph/wave_damping.py), dr =
+    h/12, 5 periods, default h/dr and alpha: free-slip walls decay at 0.4-1.0 of it
+    (measured 0.68 here, 0.65 at h/25: the term acts on approaching pairs only), no-slip
+    walls at more than 1.8 times free-slip's (measured 2.4 here, 3.7 at h/25: the
+    viscosity's boundary layer)."""
+    from validation.sph.wave_damping import run
+
+    free = run(12, 5.0, {})
+    no_slip = run(12, 5.0, {"slip": "no-slip"})
+    oracle = free["gamma_viscous_oracle"]
+    print(f"\n[wave damping] gamma free-slip {free['gamma']:.4f}, no-slip "
+          f"{no_slip['gamma']:.4f} 1/s; 2 nu k^2 = {oracle:.4f} 1/s")
+    assert 0.4 * oracle < free["gamma"] < 1.0 * oracle
+    assert no_slip["gamma"] > 1.8 * free["gamma"]
