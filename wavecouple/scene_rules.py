@@ -373,6 +373,11 @@ def _still_water(s: Scene) -> list[FluidBox] | None:
     return [FluidBox(box=(s.sph.x0, z_bed, s.sph.x1, 0.0))]
 
 
+def _free_slip(s: Scene) -> str | None:
+    """"free-slip" with artificial viscosity (laminar and k-epsilon keep no-slip)"""
+    return "free-slip" if s.sph is not None and s.sph.viscosity == "artificial" else None
+
+
 def _feedback_delay(s: Scene) -> float | None:
     """interface_column dr / 2 / c, c the linear phase speed at the interface"""
     # c at waves.period and the interface depth (sqrt(g h) without a period)
@@ -396,6 +401,12 @@ MODE_DEFAULTS: tuple[ModeDefault, ...] = (
     ModeDefault("M-coupled-still-water", COUPLED_MODES, "sph.fluid", _still_water,
                 "a coupled SPH domain starts full of still water, from the bed to z = 0 "
                 "over [sph.x0, sph.x1]"),
+    ModeDefault("M-coupled-free-slip", COUPLED_MODES, "sph.slip", _free_slip,
+                "the wave model carries its waves without friction, and the artificial "
+                "viscosity's shear is numerical (alpha h c0 / 8, ~2 000 times water's at dr = "
+                "0.02 m): against no-slip walls it makes a boundary layer ~50 times water's "
+                "that damps a standing wave 3.7 times faster than free-slip walls do "
+                "(docs/results.md, \"Where the echo's amplitude goes\")"),
     ModeDefault("M-feedback-drive-at-centre", FEEDBACK_MODES, "sph.buffer_drive_at", "centre",
                 "with feedback the wave model ends at the interface and its end node carries "
                 "SPH's own returned state: asked there, the buffer's driving state would close "

@@ -152,8 +152,9 @@ def test_each_mode_default_applies_in_its_modes_only_and_a_given_value_wins(
             else plain
         assert got == expected, (mode, got)
     d = copy.deepcopy(COUPLED)                # two-way: every mode default applies to it
-    own = [{"box": [0.0, -0.5, 2.5, -0.1]}] if key == "fluid" else 0.01 if callable(m.value) \
-        else _another_choice(key, m.value)
+    value = m.value(parse(d)) if callable(m.value) else m.value
+    own = [{"box": [0.0, -0.5, 2.5, -0.1]}] if key == "fluid" \
+        else _another_choice(key, value) if isinstance(value, str) else 0.01
     d[table][key] = own
     options = getattr(parse(d), table)
     assert getattr(options, key) == getattr(type(options).model_validate({key: own}), key)
@@ -254,3 +255,15 @@ def test_coupled_scenes_leave_the_ledger_off() -> None:
                 ["sph.buffer_flux_control=ledger"]).sph.buffer_flux_control == "ledger"
     with pytest.raises(SceneError, match="buffer_flux_control"):
         load(CONFIGS / "flat_bottom.toml", ["sph.buffer_flux_control=always"])
+
+
+def test_coupled_walls_are_free_slip_with_artificial_viscosity_only() -> None:
+    """M-coupled-free-slip: artificial viscosity's shear is numerical, a physical viscosity's
+    is not; a standalone scene keeps the option's default."""
+    d = copy.deepcopy(COUPLED)
+    assert parse(d).sph.slip == "free-slip"
+    d["sph"].update(viscosity="laminar", nu=1e-6)
+    assert parse(d).sph.slip == "no-slip"
+    d = copy.deepcopy(COUPLED)
+    d["coupling"]["mode"] = "none"
+    assert parse(d).sph.slip == SPHOptions.default("slip") == "no-slip"
