@@ -520,8 +520,10 @@ def column_height(n, kind, x, z, x_in, sgn, width, bed_x, bed_z):
 @njit(cache=True)
 def surface_and_velocity(px, zb, z_top, dz, z_alpha, cg, pf, u, h):
     """The surface of the column standing on the bed at px (first_crossing_above_wet of
-    the fluid fraction sampled every dz from zb + dz/2 to z_top) and u(px, z_alpha)."""
-    su, sw = shepard(px, z_alpha, cg, pf, u, 0, 2, h)
+    the fluid fraction sampled every dz from zb + dz/2 to z_top) and u(px, z_alpha).
+    u is the fluid's alone: the driven buffer within the kernel's reach carries the
+    imposed velocity, which would feed the wave model's own state back to it."""
+    su, sw = shepard(px, z_alpha, cg, pf, u, 0, 0, h)
     ua = su / sw if sw > 0.0 else np.nan
     k = 0
     zq = zb + 0.5 * dz
