@@ -5,9 +5,8 @@ across cases"): configs/two_way_held_out.toml (H = 0.03 m, T = 1.2 s, depth
 1 m seaward of the interface, in the wave model, against the wave model alone with the
 same wall (configs/flat_bottom_bsq_wall.toml at the same H and dt): RMS over 13-20 s, once
 the wall's echo has passed it, below 10 % of H. Slow: four coupled runs of 20 s, 12-40 min
-each on one loaded core. Not met today (docs/results.md): every case is a non-strict
-xfail carrying its last measurement, since none has been measured at the current defaults
-(free-slip walls in coupled scenes).
+each on one loaded core. Not met today (docs/results.md): each case is a non-strict xfail
+carrying its measurement (the one under 10 % is so by 0.5 % of H, no margin).
 """
 
 from __future__ import annotations
@@ -51,22 +50,18 @@ def _rms_of_h(out: Path, ref: Path) -> float:
                  ) / H
 
 
-# measured 2026-12-21 (docs/results.md, "Where the echo's amplitude goes"): with free-slip
-# walls (the coupled mode default) the echo's phase lead from the buffer's centre drive
-# holds the held-out case at 11.2 % of H; the 0.8 L cases were 10.6 / 9.95 % with no-slip
-# walls and 9.7 / 9.6 % with free-slip and the full delay 5 dr / c; 2 L was 16.1 % (no-slip,
-# dr = 0.025) and is not measured at the defaults
+# measured 2026-12-21 at the defaults (free-slip walls, the fluid's own u_alpha;
+# docs/results.md, "Where the echo's amplitude goes"): the echo's phase lead from the
+# buffer's centre drive and SPH's damping over the path keep most cases above 10 % of H
 CASES = [
     pytest.param(0.01, 0.8, marks=pytest.mark.xfail(
-        strict=False, reason="10.6 % of H with no-slip walls; not measured at the free-slip "
-                             "default (the held-out case: 11.2 %)")),
+        strict=False, reason="9.49 % of H: under 10 % without margin")),
     pytest.param(0.01, 2.0, marks=pytest.mark.xfail(
-        strict=False, reason="16.1 % of H at dr = 0.025 with no-slip walls (echo 0.57 of the "
-                             "wave model's)")),
+        strict=False, reason="12.8 % of H")),
     pytest.param(0.02, 0.8, marks=pytest.mark.xfail(
-        strict=False, reason="9.95 % of H with no-slip walls: under 10 % without margin")),
+        strict=False, reason="11.6 % of H")),
     pytest.param(0.02, 2.0, marks=pytest.mark.xfail(
-        strict=False, reason="not run at dr = 0.02; 16.1 % of H with 0.01 s windows")),
+        strict=False, reason="12.6 % of H")),
 ]
 
 
