@@ -84,6 +84,8 @@ def run(config: str, out: Path, overrides: list[str], transport: str = "ipc",
     res = runmod.execute(scene, out, transport=transport, overwrite=True)  # a run not completed
     print(f"{out.name}: {res.status} in {time.perf_counter() - t0:.0f} s {res.reason[:200]}",
           file=sys.stderr)
+    if res.status == "interrupted":     # Ctrl-C or SIGTERM ends the validation, not one run
+        raise SystemExit(res.exit_code)
     return res.summary
 
 
