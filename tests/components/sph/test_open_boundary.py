@@ -342,3 +342,34 @@ def test_checkpoint_restores_the_open_boundary():
     c.setup(wall_only)
     with pytest.raises(ValueError, match="with an open boundary, this scene has none"):
         c.restore(ck)
+
+
+def test_returned_u_alpha_is_the_fluids_not_the_driven_buffers():
+    """The returned u_alpha is sampled 2 dr from the buffer face, within the kernel's reach
+    of the driven buffer: only fluid particles count, so the velocity the wave model
+    imposed on the buffer is not fed back to it as SPH's."""
+    from components.sph.service import SPHService
+    from components.sph.store import BUFFER
+    from interfaces.particle_model import BoundaryData
+
+    H = 0.1
+    dr = H / 8
+    scene = {"scene": {"g": 9.81}, "bathymetry": {"points": [[-1.0, -H], [2.0, -H]]},
+             "sph": {"x0": 0.0, "x1": 0.6, "dr": dr, "c0": 14.0, "z1": 0.12, "left": "open",
+                     "right": "wall", "buffer_layers": 6, "slip": "free-slip",
+                     "fluid": [{"box": [0.0, -H, 0.6, 0.0]}]}}
+    svc = SPHService()
+    info = svc.setup(scene)
+    npt = info.boundary_x.size
+    svc.impose_boundary(BoundaryData(t=np.array([0.0, 0.02]), eta=np.zeros(2),
+                                     u=np.zeros((2, npt)), w=np.zeros((2, npt)),
+                                     z_alpha_over_h=C.Z_ALPHA_OVER_H))
+    svc.advance(0.02)
+    st = svc.solver.store
+    n = st.n_owned
+    buffer = st.kind[:n] == BUFFER
+    assert buffer.any()
+    st["u"][:n][buffer] = 1.0                       # a buffer driven at 1 m/s, still fluid
+    st["u"][:n][st.kind[:n] == 0] = 0.0
+    _, _, ua = svc.solver.boundary.measure()
+    assert ua == 0.0
