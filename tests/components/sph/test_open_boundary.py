@@ -247,18 +247,22 @@ def test_no_data_before_advance_is_an_error():
         s.advance(0.01)
 
 
+def _open_tank_scene(dr: float) -> dict:
+    """Still water H deep over [0, 0.6] m, the driven buffer on the left, a wall right."""
+    return {"scene": {"g": 9.81}, "bathymetry": {"points": [[-1.0, -H], [2.0, -H]]},
+            "sph": {"x0": 0.0, "x1": 0.6, "dr": dr, "c0": 14.0, "z1": 0.12, "left": "open",
+                    "right": "wall", "buffer_layers": 6, "slip": "free-slip",
+                    "fluid": [{"box": [0.0, -H, 0.6, 0.0]}]}}
+
+
 def test_service_drives_the_open_boundary():
     """ParticleModel path: setup -> DomainInfo points, impose_boundary -> advance -> state."""
     from components.sph.service import SPHService
     from interfaces.particle_model import BoundaryData
 
     dr = H / 8
-    scene = {"scene": {"g": 9.81}, "bathymetry": {"points": [[-1.0, -H], [2.0, -H]]},
-             "sph": {"x0": 0.0, "x1": 0.6, "dr": dr, "c0": 14.0, "z1": 0.12, "left": "open",
-                     "right": "wall", "buffer_layers": 6, "slip": "free-slip",
-                     "fluid": [{"box": [0.0, -H, 0.6, 0.0]}]}}
     svc = SPHService()
-    info = svc.setup(scene)
+    info = svc.setup(_open_tank_scene(dr))
     assert info.interface_x == 0.0
     assert info.boundary_x.shape == info.boundary_z.shape and info.boundary_x.size > 4
     assert np.allclose(info.boundary_x, 0.0)  # the buffer's inner face x0 (its piston face)
@@ -352,14 +356,8 @@ def test_returned_u_alpha_is_the_fluids_not_the_driven_buffers():
     from components.sph.store import BUFFER
     from interfaces.particle_model import BoundaryData
 
-    H = 0.1
-    dr = H / 8
-    scene = {"scene": {"g": 9.81}, "bathymetry": {"points": [[-1.0, -H], [2.0, -H]]},
-             "sph": {"x0": 0.0, "x1": 0.6, "dr": dr, "c0": 14.0, "z1": 0.12, "left": "open",
-                     "right": "wall", "buffer_layers": 6, "slip": "free-slip",
-                     "fluid": [{"box": [0.0, -H, 0.6, 0.0]}]}}
     svc = SPHService()
-    info = svc.setup(scene)
+    info = svc.setup(_open_tank_scene(H / 8))
     npt = info.boundary_x.size
     svc.impose_boundary(BoundaryData(t=np.array([0.0, 0.02]), eta=np.zeros(2),
                                      u=np.zeros((2, npt)), w=np.zeros((2, npt)),
