@@ -179,8 +179,8 @@ class _Signals:
 def _interrupting_signals() -> Iterator[_Signals]:
     """SIGTERM raises Terminated, and SIGINT (unless it is ignored, as a background job's
     is) KeyboardInterrupt; the events they set let the window loop raise them again, since
-    an exception raised by a handler that fires inside a finaliser is dropped (a Ctrl-C
-    run then went on: seen in a fresh-clone suite)."""
+    an exception raised by a handler that fires inside a finaliser is dropped (the run
+    would go on)."""
     seen = _Signals(threading.Event(), threading.Event())
     if threading.current_thread() is not threading.main_thread():
         yield seen                                # signals reach the main thread only

@@ -145,8 +145,8 @@ def test_describe_names_the_interface(spawned) -> None:
 def test_a_handshake_whose_send_would_block_is_no_answer_within_the_timeout(
         monkeypatch: pytest.MonkeyPatch) -> None:
     """A DEALER with no peer (its only connection refused at the CURVE handshake and not
-    reconnected: seen once in a fresh-clone suite, hanging a test for 600 s) blocks on send;
-    the handshake bounds the send by its timeout and says no answer."""
+    reconnected) blocks on send; the handshake bounds the send by its timeout and says no
+    answer."""
     import socket
     import time
 

@@ -216,7 +216,7 @@ def test_version() -> None:
 def test_a_sigint_whose_exception_a_finaliser_dropped_still_ends_the_run() -> None:
     """A handler that fires inside a finaliser has its exception dropped: the run's
     SIGINT handler also sets an event, which the window loop turns into the interrupt
-    (a fresh-clone suite saw a Ctrl-C run go on). SIGINT as from a terminal: a suite
+    (else the run would go on). SIGINT as from a terminal: a suite
     started in the background has it ignored, and then the run leaves it so."""
     from wavecouple import run as runmod
 

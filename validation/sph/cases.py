@@ -163,7 +163,8 @@ def standing_wave(n_depth: int = 12, h_over_dr: float | None = None, periods: fl
             best = (r, float(w))
     a_g = a * math.cos(k * xg[0])
     return {"n_depth": n_depth, "h_over_dr": s.p.h_over_dr, "particles": int(n),
-            "dr": s.p.dr, "c0": s.p.c0, "alpha": s.p.alpha, "k": k, "omega_theory": om,
+            "dr": s.p.dr, "c0": s.p.c0, "alpha": s.p.alpha, "viscosity": s.p.viscosity,
+            "nu": s.p.nu, "k": k, "omega_theory": om,
             "omega_ratio": best[1] / om,
             "amp_first": float(np.abs(y[t <= T]).max() / a_g),
             "amp_last": float(np.abs(y[t >= (periods - 1) * T]).max() / a_g),

@@ -48,9 +48,8 @@ def run(n_depth: int, periods: float, sph_set: dict) -> dict:
     r = standing_wave(n_depth, periods=periods, sph_set=sph_set)
     t, y = np.array(r["t"]), np.array(r["y"])
     gamma, amps = decay_rate(t, y, r["omega_theory"] * r["omega_ratio"])
-    viscosity = sph_set.get("viscosity", "artificial")
-    nu = (r["alpha"] * r["h_over_dr"] * r["dr"] * r["c0"] / 8.0 if viscosity == "artificial"
-          else float(sph_set.get("nu", 1e-6)))
+    nu = (r["alpha"] * r["h_over_dr"] * r["dr"] * r["c0"] / 8.0
+          if r["viscosity"] == "artificial" else r["nu"])
     return {"sph_set": sph_set, "n_depth": n_depth, "particles": r["particles"],
             "gamma": gamma, "gamma_viscous_oracle": 2.0 * nu * r["k"] ** 2,
             "omega_ratio": r["omega_ratio"], "amplitudes": [round(a, 4) for a in amps]}
@@ -76,7 +75,10 @@ def main(argv: list[str] | None = None) -> int:
         if not sep:
             ap.error(f"--set {item!r}: expected KEY=VALUE")
         sph_set[key.removeprefix("sph.")] = _value(value)
-    print(json.dumps(run(ns.n, ns.periods, sph_set)))
+    try:
+        print(json.dumps(run(ns.n, ns.periods, sph_set)))
+    except ValueError as e:          # too few periods, or [sph] keys the tank refuses
+        ap.error(str(e))
     return 0
 
 
