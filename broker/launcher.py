@@ -68,6 +68,8 @@ class ServiceProcess:
                "--on-client-loss", on_client_loss, *extra_args]
         if keys is not None:
             cmd += ["--keys", str(keys)]
+        if self._own_logs is not None:
+            cmd += ["--orphan-cleanup", str(self._own_logs)]
         self._log = open(self.log_path, "ab")  # noqa: SIM115 - kept open for the child's life
         self.popen = subprocess.Popen(cmd, stdin=subprocess.DEVNULL, stdout=subprocess.PIPE,
                                       stderr=self._log, start_new_session=True,

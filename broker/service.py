@@ -16,6 +16,7 @@ import ctypes
 import importlib
 import json
 import os
+import shutil
 import signal
 import sys
 import threading
@@ -109,11 +110,25 @@ class ServiceHost:
         return t
 
 
+PARENT_DEATH_SIGNAL = signal.SIGHUP   # the service runs in a session of its own: no terminal's
+_parent_died = threading.Event()
+
+
+def _on_parent_death(signum: int, frame: object) -> None:
+    """Stop, once: the signal comes again as each of the launcher's threads exits, and a
+    second one must not cut the clean-up short."""
+    if not _parent_died.is_set():
+        _parent_died.set()
+        raise KeyboardInterrupt("the launcher died")
+
+
 def _die_with_parent() -> None:
-    """Linux: get SIGTERM when the parent dies (the launcher also passes --parent-pid)."""
+    """Linux: get PARENT_DEATH_SIGNAL when the parent dies (the launcher also passes
+    --parent-pid); a signal of its own, so that the service knows why it stops."""
+    signal.signal(PARENT_DEATH_SIGNAL, _on_parent_death)
     try:
         libc = ctypes.CDLL("libc.so.6", use_errno=True)
-        libc.prctl(1, signal.SIGTERM, 0, 0, 0)      # PR_SET_PDEATHSIG
+        libc.prctl(1, PARENT_DEATH_SIGNAL, 0, 0, 0)      # PR_SET_PDEATHSIG
     except OSError:
         pass
 
@@ -139,6 +154,45 @@ def _watch(pid: int) -> None:
         os._exit(1)
 
     threading.Thread(target=loop, name="watch-pid", daemon=True).start()
+
+
+def _orphaned(ns: argparse.Namespace) -> bool:
+    """Whether the process that launched this service is gone. The death signal comes
+    when the thread that started the service exits, which may be a moment before its
+    process has gone (this one is handed to a sibling thread first): wait for that."""
+    if ns.parent_pid is not None:
+        t_end = time.monotonic() + (2.0 if _parent_died.is_set() else 0.0)
+        while os.getppid() == ns.parent_pid and time.monotonic() < t_end:
+            time.sleep(0.02)
+        return os.getppid() != ns.parent_pid
+    if ns.watch_pid is not None:
+        try:
+            os.kill(ns.watch_pid, 0)
+        except ProcessLookupError:
+            return True
+        except PermissionError:
+            pass
+    return False
+
+
+def _clean_up_after_parent(ns: argparse.Namespace) -> None:
+    """A launcher killed outright (SIGKILL, the OOM killer) runs none of its clean-up: its
+    service, exiting after it, removes the launcher's temporary log folder (no one is left
+    to read the log) and the ipc socket files of its endpoints, with their folder once it is
+    empty (the launcher's private ipc folder, shared by its services: the last one out
+    removes it)."""
+    if ns.orphan_cleanup is not None:
+        shutil.rmtree(ns.orphan_cleanup, ignore_errors=True)
+    endpoint = ns.bind
+    for ep in (endpoint, transport.heartbeat_endpoint(endpoint)):
+        transport.cleanup_endpoint(ep)
+    if transport.scheme_of(endpoint) == "ipc":
+        folder = Path(endpoint[len("ipc://"):]).parent
+        if folder.name.startswith(f"wavecouple-{os.geteuid()}-"):
+            try:
+                folder.rmdir()
+            except OSError:
+                pass                      # not empty: a sibling service is still in it
 
 
 def _on_sigterm(signum: int, frame: object) -> None:
@@ -171,7 +225,19 @@ def main(argv: list[str] | None = None) -> int:
                     help="register under --name with the broker at this address")
     ap.add_argument("--advertise", default=None,
                     help="address to register (default: the bound one, wildcard -> host IP)")
+    ap.add_argument("--orphan-cleanup", type=Path, default=None, metavar="DIR",
+                    help="a folder the launcher made for this service's log: removed if the "
+                         "service exits after its launcher died (set by the launcher)")
     ns = ap.parse_args(argv)
+    try:
+        return _serve(ns)
+    finally:
+        if _orphaned(ns):
+            _clean_up_after_parent(ns)
+
+
+
+def _serve(ns: argparse.Namespace) -> int:
     signal.signal(signal.SIGTERM, _on_sigterm)
     if ns.parent_pid is not None:
         _die_with_parent()

@@ -11,6 +11,7 @@ import sys
 import textwrap
 import threading
 import time
+from pathlib import Path
 
 import numpy as np
 import psutil
@@ -140,7 +141,8 @@ _CLIENT = textwrap.dedent("""
         c = launcher.start(EchoClient, "tests.broker.echo_service:EchoService", name="e",
                            transport_name="ipc", on_client_loss=sys.argv[2])
         c.setup({})
-        print(launcher.started[0].process.pid, flush=True)
+        proc = launcher.started[0].process
+        print(proc.pid, proc.log_path.parent, proc.endpoint[len("ipc://"):], flush=True)
     else:                          # connect ENDPOINT: a client known to the service by address
         c = EchoClient.connect(sys.argv[2])
         c.setup({})
@@ -187,12 +189,18 @@ def _gone_within(pid: int, seconds: float) -> bool:
 
 @pytest.mark.parametrize("policy", ["exit", "wait"])    # "exit": what the launcher uses
 def test_service_exits_when_its_launcher_is_killed(policy: str) -> None:
+    """... and leaves nothing in the temporary folder: the launcher's log folder and its
+    private ipc folder, which the SIGKILLed launcher could not remove, go with it."""
     parent = _run_client("parent", policy)
-    svc_pid = int(parent.stdout.readline())
+    pid, log_dir, socket = parent.stdout.readline().split()
+    svc_pid = int(pid)
     assert _alive(svc_pid)
+    assert Path(log_dir).is_dir() and Path(socket).exists()
     parent.kill()
     parent.wait()
     assert _gone_within(svc_pid, 3.0), "service outlived its killed parent"
+    assert not Path(log_dir).exists()
+    assert not Path(socket).parent.exists()
 
 
 def test_parent_pid_rule_stops_the_server() -> None:
@@ -210,7 +218,7 @@ def test_spawned_service_survives_its_parent_client_being_stopped() -> None:
     """A launcher's client whose heartbeats are late by seconds (the issue's cold run)."""
     parent = _run_client("parent", "exit")
     try:
-        svc_pid = int(parent.stdout.readline())
+        svc_pid = int(parent.stdout.readline().split()[0])
         assert _ask(parent) == "1"
         _pause(parent.pid, PAUSE_S)
         assert _alive(svc_pid), "service quit while its client was late"
