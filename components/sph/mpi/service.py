@@ -45,6 +45,22 @@ from .solver import MPISolver
 
 TAG = 22          # message tag of the commands from rank 0
 POLL_S = 0.001    # workers poll for the next command this often
+EXIT_GRACE_S = 2.0   # a stopped worker waits this long for rank 0's exit before aborting
+
+
+def _exit_told_within(comm, seconds: float) -> bool:
+    """Whether rank 0's "exit" arrives within ``seconds`` (commands before it dropped)."""
+    t_end = time.monotonic() + seconds
+    try:
+        while time.monotonic() < t_end:
+            if comm.iprobe(source=0, tag=TAG):
+                if comm.recv(source=0, tag=TAG)[0] == "exit":
+                    return True
+            else:
+                time.sleep(POLL_S)
+    except KeyboardInterrupt:     # a second signal: stop waiting
+        pass
+    return False
 
 
 def collective(fn):
@@ -108,9 +124,20 @@ class MPISPHService(SPHService):
                     getattr(svc, name)(*args)
                 except Exception:  # noqa: BLE001 - raised on rank 0 alike, which reports it
                     continue
+        except KeyboardInterrupt as e:
+            # SIGTERM: the launcher stops the job, and rank 0, stopped alike, tells every
+            # rank to exit as it goes; a job that ends so, not by MPI_Abort, lets mpiexec's
+            # proxies remove their temporary files
+            if _exit_told_within(comm, EXIT_GRACE_S):
+                return True
+            print(f"SPH rank {comm.Get_rank()}: {type(e).__name__}: {e}; no exit from rank 0 "
+                  f"within {EXIT_GRACE_S:g} s: aborting the MPI job", file=sys.stderr,
+                  flush=True)
+            comm.Abort(1)
+            raise
         except BaseException as e:
-            # the loop itself failed (or SIGTERM): a rank that just exited would leave the
-            # others waiting in their next collective; end the whole job instead
+            # the loop itself failed: a rank that just exited would leave the others
+            # waiting in their next collective; end the whole job instead
             print(f"SPH rank {comm.Get_rank()}: {type(e).__name__}: {e}; aborting the MPI "
                   "job", file=sys.stderr, flush=True)
             comm.Abort(1)

@@ -131,6 +131,22 @@ def test_killing_one_rank_is_service_died_and_ends_the_others(start_two_ranks):
         assert alive == []
 
 
+def test_a_stopped_job_ends_without_mpi_abort(start_two_ranks, tmp_path):
+    """The launcher stops the job with SIGTERM to all its processes: rank 0 tells the
+    workers to exit and they end as MPI programs do. Were a worker to abort the job on its
+    own SIGTERM, hydra's proxies would be killed before removing their topology files
+    (/tmp/hydra_hwloc_xmlfile_*, one left in /tmp per job)."""
+    with Launcher(log_dir=tmp_path) as launcher:
+        sph = start_two_ranks(launcher)
+        sph.setup(_scene(2))
+        sph.advance(0.01)
+        proc = launcher.started[-1].process
+    assert proc.poll() is not None
+    log = proc.log_path.read_text()
+    assert "aborting the MPI job" not in log, log
+    assert "BAD TERMINATION" not in log, log
+
+
 def test_registered_by_name_over_curve(mpiexec_fixture, tmp_path, monkeypatch):
     """docs/cluster.md section 6: the ranks started by the MPI launcher (here the venv's
     mpiexec in place of srun/mpirun) register rank 0 under its name; the run connects by
