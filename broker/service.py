@@ -236,7 +236,6 @@ def main(argv: list[str] | None = None) -> int:
             _clean_up_after_parent(ns)
 
 
-
 def _serve(ns: argparse.Namespace) -> int:
     signal.signal(signal.SIGTERM, _on_sigterm)
     if ns.parent_pid is not None:
