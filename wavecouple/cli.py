@@ -182,6 +182,11 @@ def serve(ctx: typer.Context,
           advertise: str = typer.Option(None, "--advertise",
                                         help="address to register (default: the bound one, a "
                                              "wildcard host replaced by this host's IP)"),
+          orphan_cleanup: Path = typer.Option(None, "--orphan-cleanup", metavar="DIR",
+                                              help="a folder the launcher made for this "
+                                                   "service's log: removed if the service "
+                                                   "exits after its launcher died (the "
+                                                   "launcher sets it)"),
           ) -> None:
     """Serve a service class over ZeroMQ until its finalize call or a signal; prints
     WAVECOUPLE-READY with its endpoint when it is listening."""
@@ -192,7 +197,7 @@ def serve(ctx: typer.Context,
                         ("--client-loss-after", client_loss_after),
                         ("--parent-pid", parent_pid), ("--watch-pid", watch_pid),
                         ("--register", register),
-                        ("--advertise", advertise)):
+                        ("--advertise", advertise), ("--orphan-cleanup", orphan_cleanup)):
         if value is not None:
             args += [flag, str(value)]
     try:

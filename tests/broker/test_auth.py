@@ -260,8 +260,15 @@ def test_a_shutdown_over_a_foreign_key_is_not_heard(tmp_path) -> None:
         bad = keys.client_curve(tmp_path / "intruder")
         bad = transport.CurveClient(bad.public, bad.secret, keys.client_curve(kd).server_public)
         s = transport.connect_dealer(proc.endpoint, identity=b"intruder", curve=bad)
-        s.send(msgpack.packb({"v": 1, "id": 1, "iface": "Echo", "hash": EchoClient.INTERFACE.hash,
-                              "method": "_shutdown", "args": {}}))
+        # the refused handshake tears the connection down and it is made again: a send in
+        # between finds no peer, and a DEALER then blocks, so the send may time out
+        s.setsockopt(zmq.SNDTIMEO, 1500)
+        try:
+            s.send(msgpack.packb({"v": 1, "id": 1, "iface": "Echo",
+                                  "hash": EchoClient.INTERFACE.hash, "method": "_shutdown",
+                                  "args": {}}))
+        except zmq.Again:
+            pass
         assert not s.poll(1500)
         s.close(0)
         c = EchoClient.connect(proc.endpoint, curve=keys.client_curve(kd), process=proc)
