@@ -79,6 +79,7 @@ class RpcClient:
                                               ctx=self._ctx,
                                               max_msg_bytes=limits.max_frame_bytes)
         self._sock.rcvtimeo = max(1, int(hb_period * 1000 / 2))   # liveness checks between
+        self._sock.sndtimeo = self._sock.rcvtimeo     # a send with no peer (_send) as well
         self._next_id = 1
         self._dead: ServiceDied | None = None
         self.last_seen = time.monotonic()
@@ -95,9 +96,13 @@ class RpcClient:
                                         curve=curve, ctx=self._ctx,
                                         max_msg_bytes=hb.max_frame_bytes)
         msg = wire.encode({"v": wire.PROTOCOL_VERSION, "hb": 1})
+        sock.sndtimeo = max(1, int(self.hb_period * 1000))   # no peer: a beat is skipped
         try:
             while not self._stop.is_set():
-                sock.send_multipart(msg)
+                try:
+                    sock.send_multipart(msg)
+                except zmq.Again:
+                    continue
                 deadline = time.monotonic() + self.hb_period
                 while (left := deadline - time.monotonic()) > 0:
                     if sock.poll(int(left * 1000) + 1, zmq.POLLIN):
@@ -152,8 +157,20 @@ class RpcClient:
         rid = self.new_id() if request_id is None else request_id
         frames = wire.request(rid, self.iface, self.iface_hash, method, args)
         wire.check_frames(frames, self.limits)    # the service would drop it unanswered
-        self._sock.send_multipart(frames, copy=wire.frames_send_copy_flags(frames))
+        self._send(frames)
         return self.wait(rid, method, timeout)
+
+    def _send(self, frames: list[Any]) -> None:
+        """Queue a request. A DEALER with no connection to queue it on (between a refused
+        handshake and the reconnection, say) blocks in send: check liveness meanwhile, so
+        that a service that never answers is ServiceDied, not a hang."""
+        copy = wire.frames_send_copy_flags(frames)
+        while True:
+            try:
+                self._sock.send_multipart(frames, copy=copy)
+                return
+            except zmq.Again:
+                self.check_alive()
 
     def wait(self, rid: int, method: str, timeout: float | None = None) -> Any:
         t_end = None if timeout is None else time.monotonic() + timeout
@@ -184,7 +201,7 @@ class RpcClient:
 
     def send_raw(self, frames: list[Any]) -> None:
         """Send frames as they are (tests and fuzzing of the service's decoder)."""
-        self._sock.send_multipart(frames)
+        self._send(frames)
 
     def close(self) -> None:
         self._stop.set()

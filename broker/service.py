@@ -110,6 +110,7 @@ class ServiceHost:
         return t
 
 
+ORPHAN_WAIT_S = 10.0   # after the death signal, how long the launcher's process may take to go
 PARENT_DEATH_SIGNAL = signal.SIGHUP   # the service runs in a session of its own: no terminal's
 _parent_died = threading.Event()
 
@@ -161,10 +162,15 @@ def _orphaned(ns: argparse.Namespace) -> bool:
     when the thread that started the service exits, which may be a moment before its
     process has gone (this one is handed to a sibling thread first): wait for that."""
     if ns.parent_pid is not None:
-        t_end = time.monotonic() + (2.0 if _parent_died.is_set() else 0.0)
+        t_end = time.monotonic() + (ORPHAN_WAIT_S if _parent_died.is_set() else 0.0)
         while os.getppid() == ns.parent_pid and time.monotonic() < t_end:
             time.sleep(0.02)
-        return os.getppid() != ns.parent_pid
+        if os.getppid() != ns.parent_pid:
+            return True
+        if _parent_died.is_set():
+            print(f"the launcher's thread is gone but its process {ns.parent_pid} is still "
+                  f"there after {ORPHAN_WAIT_S:g} s: its files are kept", file=sys.stderr)
+        return False
     if ns.watch_pid is not None:
         try:
             os.kill(ns.watch_pid, 0)
