@@ -279,9 +279,23 @@ def classify(px, pz, bed_x, bed_z, x0, x1, left, right, z1, poly, poly_start, se
 
 
 @njit(cache=True)
+def bed_wall_top(px, bed_x, bed_z, x0, z_ref, dr):
+    """The top dummy particle of the bed in the lattice column nearest px: the highest
+    lattice node below the bed polyline there. On a sloping bed the dummy particles are a
+    staircase whose top lies 0 to 1 dr below the polyline; on a flat bed on the lattice,
+    dr / 2 below it."""
+    col = math.floor((px - x0) / dr)
+    zc = np.interp(x0 + (col + 0.5) * dr, bed_x, bed_z)
+    return z_ref + (math.ceil((zc - z_ref) / dr - 0.5) - 0.5) * dr
+
+
+@njit(cache=True)
 def count_escaped(n, kind, x, z, bed_x, bed_z, x0, x1, left, right, z1, poly, poly_start,
-                  margin):
-    """Fluid particles inside the solid by more than ``margin`` (penetrated a wall)."""
+                  margin, z_ref, dr):
+    """Fluid particles inside the solid by more than ``margin`` (penetrated a wall). In
+    the bed the depth is measured from the face of its dummy particles (their top node +
+    dr/2, :func:`bed_wall_top`), which on a slope is not the polyline: a particle resting
+    on a staircase step that lies a dr below the polyline is not inside the wall."""
     c = 0
     for i in range(n):
         if kind[i] != 0:
@@ -292,6 +306,10 @@ def count_escaped(n, kind, x, z, bed_x, bed_z, x0, x1, left, right, z1, poly, po
                          poly_start) and
                 is_solid(x[i] - margin, z[i], bed_x, bed_z, x0, x1, left, right, z1, poly,
                          poly_start)):
+            if (z[i] < np.interp(x[i], bed_x, bed_z) and x0 <= x[i] <= x1 and
+                    z[i] + margin >= bed_wall_top(x[i], bed_x, bed_z, x0, z_ref, dr)
+                    + 0.5 * dr):
+                continue
             c += 1
     return c
 

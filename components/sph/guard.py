@@ -2,8 +2,9 @@
 
 Checked after every step (escapes every ``every`` steps): a non-finite position, velocity
 or density; a fluid density outside rho0 (1 +/- tol); fluid particles inside a wall by more
-than dr/2; dt below ``dt_min_ratio`` times the at-rest dt. The exception names the time,
-step, particle count, the measured value and the likely cause.
+than dr/2 (in the bed, below the face of its dummy particles); dt below ``dt_min_ratio``
+times the at-rest dt. The exception names the time, step, particle count, the measured
+value and the likely cause.
 """
 
 from __future__ import annotations
@@ -90,7 +91,7 @@ class Guard:
         g = self.g
         c = count_escaped(store.n_owned, store.kind, store["x"], store["z"], g.bed_x,
                           g.bed_z, g.x0, g.x1, g.left_wall, g.right_wall, g.z1, g.poly,
-                          g.poly_start, 0.5 * self.p.dr)
+                          g.poly_start, 0.5 * self.p.dr, g.z_ref, self.p.dr)
         self.state["escaped"] = int(c)
         if c:
             self._fail("escape", f"{c} fluid particles more than dr/2 inside a wall", t,

@@ -135,3 +135,54 @@ def test_threads_bit_identical():
     numba.set_num_threads(1)
     for a, b in zip(*out, strict=True):
         assert np.array_equal(a, b)
+
+
+def _slope_solver() -> Solver:
+    """Still water on a 1:20 bed: the dummy particles below it are a lattice staircase."""
+    scene = {"scene": {"g": 9.81}, "bathymetry": {"points": [[0.0, -0.2], [2.0, -0.1]]},
+             "sph": {"x0": 0.0, "x1": 2.0, "dr": 0.01, "z1": 0.05, "c0": 10.0,
+                     "fluid": [{"box": [0.0, -0.2, 2.0, 0.0]}]}}
+    return Solver(params_from_scene(scene))
+
+
+def test_the_bed_staircase_is_where_the_dummy_particles_are():
+    from components.sph.geometry import bed_wall_top
+
+    s = _slope_solver()
+    g, dr = s.geometry, s.p.dr
+    n = s.store.n
+    x, z, kind = s.store["x"][:n], s.store["z"][:n], s.store.kind[:n]
+    below = (kind == WALL) & (z < np.interp(x, g.bed_x, g.bed_z)) & (x > 0) & (x < 2)
+    offsets = []
+    for xc in np.unique(np.round(x[below], 9)):
+        top = z[below & (np.abs(x - xc) < 1e-9)].max()
+        assert bed_wall_top(xc, g.bed_x, g.bed_z, g.x0, g.z_ref, dr) == pytest.approx(top)
+        offsets.append((np.interp(xc, g.bed_x, g.bed_z) - top) / dr)
+    assert min(offsets) >= 0 and max(offsets) < 1 and max(offsets) > 0.9
+
+
+def test_a_particle_resting_on_a_bed_step_below_the_polyline_is_not_inside_the_wall():
+    """On a slope the top dummy particle of a column lies up to a dr below the bed polyline
+    (the run-up scene stopped on particles resting there: docs/results/sph.md); the guard
+    measures depth in the bed from the dummy particles' face, so a particle 0.45 dr above
+    that column's top node, 0.5 dr below the polyline, is not flagged, and one below the
+    top node is."""
+    from components.sph.geometry import bed_wall_top
+
+    s = _slope_solver()
+    g, dr = s.geometry, s.p.dr
+    cols = g.x0 + (np.arange(20, 180) + 0.5) * dr
+    tops = np.array([bed_wall_top(c, g.bed_x, g.bed_z, g.x0, g.z_ref, dr) for c in cols])
+    k = int(np.argmax(np.interp(cols, g.bed_x, g.bed_z) - tops))    # the deepest step
+    depth = (np.interp(cols[k], g.bed_x, g.bed_z) - tops[k]) / dr
+    assert depth > 0.9
+    i = int(np.nonzero(s.store.kind[: s.store.n] == FLUID)[0][0])
+    s.store["x"][i] = cols[k]
+    s.store["z"][i] = tops[k] + 0.45 * dr         # 0.45 dr above the node: resting on it
+    assert (np.interp(cols[k], g.bed_x, g.bed_z) - s.store["z"][i]) / dr > 0.5
+    s.guard.check_escape(s.store, s.t, 10)
+    assert s.guard.state["escaped"] == 0
+    s.store["z"][i] = tops[k] - 0.1 * dr          # below the top node: inside the wall
+    with pytest.raises(SPHInstabilityError) as e:
+        s.guard.check_escape(s.store, s.t, 10)
+    assert e.value.cause == "escape"
