@@ -112,14 +112,17 @@ class ServiceHost:
 
 ORPHAN_WAIT_S = 10.0   # after the death signal, how long the launcher's process may take to go
 PARENT_DEATH_SIGNAL = signal.SIGHUP   # the service runs in a session of its own: no terminal's
-_parent_died = threading.Event()
+# set by the handler alone: a plain flag, no lock (a signal that comes again while the
+# handler holds a lock, such as threading.Event.set's, would deadlock on it)
+_parent_died = False
 
 
 def _on_parent_death(signum: int, frame: object) -> None:
     """Stop, once: the signal comes again as each of the launcher's threads exits, and a
     second one must not cut the clean-up short."""
-    if not _parent_died.is_set():
-        _parent_died.set()
+    global _parent_died
+    if not _parent_died:
+        _parent_died = True
         raise KeyboardInterrupt("the launcher died")
 
 
@@ -162,12 +165,12 @@ def _orphaned(ns: argparse.Namespace) -> bool:
     when the thread that started the service exits, which may be a moment before its
     process has gone (this one is handed to a sibling thread first): wait for that."""
     if ns.parent_pid is not None:
-        t_end = time.monotonic() + (ORPHAN_WAIT_S if _parent_died.is_set() else 0.0)
+        t_end = time.monotonic() + (ORPHAN_WAIT_S if _parent_died else 0.0)
         while os.getppid() == ns.parent_pid and time.monotonic() < t_end:
             time.sleep(0.02)
         if os.getppid() != ns.parent_pid:
             return True
-        if _parent_died.is_set():
+        if _parent_died:
             print(f"the launcher's thread is gone but its process {ns.parent_pid} is still "
                   f"there after {ORPHAN_WAIT_S:g} s: its files are kept", file=sys.stderr)
         return False

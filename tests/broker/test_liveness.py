@@ -388,3 +388,17 @@ def test_a_request_with_no_connection_to_queue_on_is_service_died(monkeypatch) -
         assert time.monotonic() - t0 < 5.0
     finally:
         client.close()
+
+
+def test_the_parent_death_handler_stops_once(monkeypatch) -> None:
+    """The death signal comes again as each of the launcher's threads exits: the first
+    stops the service, the next ones return, and none takes a lock (one arriving while the
+    handler held threading.Event's lock deadlocked a service for good)."""
+    from broker import service
+
+    monkeypatch.setattr(service, "_parent_died", False)
+    with pytest.raises(KeyboardInterrupt):
+        service._on_parent_death(signal.SIGHUP, None)
+    assert service._parent_died is True
+    service._on_parent_death(signal.SIGHUP, None)
+    assert "Event" not in inspect.getsource(service._on_parent_death)
