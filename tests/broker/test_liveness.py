@@ -16,7 +16,6 @@ from pathlib import Path
 import numpy as np
 import psutil
 import pytest
-import zmq
 
 from broker import rpc
 from broker.errors import ServiceDied, ServiceStartError
@@ -356,38 +355,6 @@ def test_no_orphans_and_no_fd_growth_over_20_cycles() -> None:
     assert alive == []
     assert me.num_fds() - fds0 <= 4, (fds0, me.num_fds())
     assert not [d for d in log_dirs if d.exists()], "stderr folders outlived their services"
-
-
-def test_a_request_with_no_connection_to_queue_on_is_service_died(monkeypatch) -> None:
-    """A DEALER blocks in send while it has no connection to queue a message on (between
-    a refused handshake and the reconnection, say; here ZMQ_IMMEDIATE and nothing
-    listening make that last): the client checks liveness meanwhile and raises
-    ServiceDied after its silence limit instead of hanging in send."""
-    from broker import transport
-
-    def immediate(endpoint, *, identity, ctx=None, **kw):
-        sock = (ctx or transport.context()).socket(zmq.DEALER)
-        sock.setsockopt(zmq.LINGER, 0)
-        sock.setsockopt(zmq.ROUTING_ID, identity)
-        sock.setsockopt(zmq.IMMEDIATE, 1)        # before connect, or it does not apply
-        sock.connect(endpoint)
-        return sock
-
-    monkeypatch.setattr(transport, "connect_dealer", immediate)
-    import socket
-
-    with socket.socket() as s:                    # a port nothing listens on
-        s.bind(("127.0.0.1", 0))
-        port = s.getsockname()[1]
-    client = rpc.RpcClient(f"tcp://127.0.0.1:{port}", f"tcp://127.0.0.1:{port + 1}",
-                           iface="Echo", iface_hash="0", hb_period=0.1, dead_after=1.0)
-    try:
-        t0 = time.monotonic()
-        with pytest.raises(ServiceDied, match="no heartbeat"):
-            client.call("advance", {"n": 1})
-        assert time.monotonic() - t0 < 5.0
-    finally:
-        client.close()
 
 
 def test_the_parent_death_handler_stops_once(monkeypatch) -> None:

@@ -142,31 +142,65 @@ def test_describe_names_the_interface(spawned) -> None:
     assert d["methods"]["advance"]["advances"] is True
 
 
-def test_a_handshake_whose_send_would_block_is_no_answer_within_the_timeout(
-        monkeypatch: pytest.MonkeyPatch) -> None:
-    """A DEALER with no peer (its only connection refused at the CURVE handshake and not
-    reconnected) blocks on send; the handshake bounds the send by its timeout and says no
-    answer."""
+def _no_peer(monkeypatch: pytest.MonkeyPatch) -> str:
+    """A loopback tcp endpoint nobody listens on, with every DEALER connected to it made
+    with ZMQ_IMMEDIATE (set before connect, or it does not apply): no queue without a
+    peer, so a send blocks, as after a connection refused at the CURVE handshake."""
     import socket
-    import time
 
     import zmq
 
     from broker import transport
-    from broker.errors import ConnectError
 
-    with socket.socket() as s:                        # a loopback port nobody listens on
+    with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
         port = s.getsockname()[1]
-    def no_peer(endpoint, **kw):                       # IMMEDIATE: no queue without a peer
-        sock = transport.context().socket(zmq.DEALER)
+
+    def no_peer(endpoint, *, identity=b"", ctx=None, **kw):
+        sock = (ctx or transport.context()).socket(zmq.DEALER)
         sock.setsockopt(zmq.LINGER, 0)
+        if identity:
+            sock.setsockopt(zmq.ROUTING_ID, identity)
         sock.setsockopt(zmq.IMMEDIATE, 1)
         sock.connect(endpoint)
         return sock
 
     monkeypatch.setattr(transport, "connect_dealer", no_peer)
+    return f"tcp://127.0.0.1:{port}"
+
+
+def test_a_handshake_whose_send_would_block_is_no_answer_within_the_timeout(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    """A DEALER with no peer (its only connection refused at the CURVE handshake and not
+    reconnected) blocks on send; the handshake bounds the send by its timeout and says no
+    answer."""
+    import time
+
+    from broker.errors import ConnectError
+
+    endpoint = _no_peer(monkeypatch)
     t0 = time.monotonic()
     with pytest.raises(ConnectError, match="no answer from"):
-        EchoClient.connect(f"tcp://127.0.0.1:{port}", connect_timeout=0.5)
+        EchoClient.connect(endpoint, connect_timeout=0.5)
     assert time.monotonic() - t0 < 5.0
+
+
+def test_a_request_with_no_connection_to_queue_on_is_service_died(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    """The same blocked send in a call: the client checks liveness while it waits and
+    raises ServiceDied after its silence limit instead of hanging in send."""
+    import time
+
+    from broker import rpc
+    from broker.errors import ServiceDied
+
+    endpoint = _no_peer(monkeypatch)
+    client = rpc.RpcClient(endpoint, endpoint, iface="Echo", iface_hash="0",
+                           hb_period=0.1, dead_after=1.0)
+    try:
+        t0 = time.monotonic()
+        with pytest.raises(ServiceDied, match="no heartbeat"):
+            client.call("advance", {"n": 1})
+        assert time.monotonic() - t0 < 5.0
+    finally:
+        client.close()
