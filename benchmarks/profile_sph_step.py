@@ -75,36 +75,64 @@ def timed_step(s, dt: float, tm: Timer) -> None:
         tm("boundary_after", b.after_step, s.t, dt)
 
 
+class StillWaterDrive:
+    """A scene's SPH service set up as a coupled run sets it up, driven through its open
+    boundary by still water one exchange window at a time (with the per-window calls: the
+    returned state and three gauges)."""
+
+    def __init__(self, path: str, window: float) -> None:
+        from components.sph.service import SPHService
+        from wavecouple.scene import load
+
+        self.svc = SPHService()
+        self.npt = self.svc.setup(load(path).resolved()).boundary_x.size
+        self.s = self.svc.solver
+        self.window = window
+        self.k = 0
+        p = self.s.p
+        self.gauges = np.array([p.x0 + 0.25 * (p.x1 - p.x0), 0.5 * (p.x0 + p.x1),
+                                p.x1 - 0.05 * (p.x1 - p.x0)])
+        self.impose()
+        self.svc.advance(window)             # warm-up window (compiled kernels loaded)
+
+    def impose(self) -> None:
+        from interfaces.particle_model import BoundaryData
+
+        t0 = self.k * self.window
+        self.svc.impose_boundary(BoundaryData(
+            t=np.array([t0, t0 + self.window]), eta=np.zeros(2), u=np.zeros((2, self.npt)),
+            w=np.zeros((2, self.npt)), z_alpha_over_h=-0.531))
+        self.k += 1
+
+    def window_calls(self) -> None:
+        self.svc.interface_state()
+        self.svc.sample_eta(self.gauges)
+
+    def windows(self, min_steps: int) -> tuple[int, float]:
+        """Whole windows through the service until at least min_steps SPH steps: (steps,
+        this thread's CPU s)."""
+        n0, t_cpu = self.s.step_count, time.thread_time()
+        while self.s.step_count - n0 < min_steps:
+            self.impose()
+            self.svc.advance(self.k * self.window)      # the imposed window's end
+            self.window_calls()
+        return self.s.step_count - n0, time.thread_time() - t_cpu
+
+
 def scene_profile(path: str, windows: int, window: float) -> dict:
-    from components.sph.service import SPHService
-    from interfaces.particle_model import BoundaryData
-    from wavecouple.scene import load
-
-    svc = SPHService()
-    info = svc.setup(load(path).resolved())
-    s = svc.solver
-    npt = info.boundary_x.size
-    gauges = np.array([s.p.x0 + 0.25 * (s.p.x1 - s.p.x0), 0.5 * (s.p.x0 + s.p.x1),
-                       s.p.x1 - 0.05 * (s.p.x1 - s.p.x0)])
-
-    def impose(t0: float) -> None:
-        svc.impose_boundary(BoundaryData(t=np.array([t0, t0 + window]), eta=np.zeros(2),
-                                         u=np.zeros((2, npt)), w=np.zeros((2, npt)),
-                                         z_alpha_over_h=-0.531))
-
-    impose(0.0)
-    svc.advance(window)                       # warm-up window (compiled kernels loaded)
+    d = StillWaterDrive(path, window)
+    s = d.s
     tm = Timer()
     steps = 0
     t_cpu = time.thread_time()
-    for k in range(1, windows + 1):
-        impose(k * window)
-        t_end = (k + 1) * window
+    for _ in range(windows):
+        d.impose()
+        t_end = d.k * window
         while s.t < t_end - 1e-12:
             dt = min(s.dt, t_end - s.t)
             timed_step(s, dt, tm)
             steps += 1
-        tm("window_calls", lambda: (svc.interface_state(), svc.sample_eta(gauges)))
+        tm("window_calls", d.window_calls)
     return _report(s, steps, time.thread_time() - t_cpu, tm, path)
 
 

@@ -7,24 +7,29 @@ the wave model's left end (``--x0``, default boussinesq.x0: where a wave maker w
 to sph.x1 at the same dr, h/dr, c0, walls, obstacles and bed. Steps:
 
 1. build that SPH domain as a still-water tank (walls at both ends, water to z = 0 above
-   the bed, outside the obstacles) and time ``--steps`` steps on one numba thread in this
-   thread's CPU time (``time.thread_time``, after warm-up steps);
+   the bed, outside the obstacles) and the coupled run's SPH domain as a coupled run sets
+   it up (``profile_sph_step.StillWaterDrive``: the open boundary driven by still water,
+   the per-window calls); time them in ``--rounds`` alternating rounds (ABBA order) of at
+   least ``--steps`` steps each, on one numba thread in this thread's CPU time
+   (``time.thread_time``, after warm-up steps). On a shared virtual machine the CPU time
+   of the same step drifts by tens of per cent within minutes; a round measures both
+   domains within seconds of each other, so each round gives one ratio, and the result is
+   the median and range of those;
 2. its steps over the scene's duration: the coupled run's SPH steps per simulated second
    (same dr and c0, so the same CFL-limited dt) times the duration, from t = 0 (a wave
    maker at x0 runs from the start; the coupled SPH starts when the wave arrives);
 3. whole-flume CPU = steps x CPU per step;
-4. the coupled run's CPU the same way: its SPH steps x the CPU per step of its SPH domain
-   as a coupled run sets it up (``profile_sph_step.scene_profile``: the open boundary
-   driven by still water, the per-window calls), plus the wave model's compute time. The
-   run's own compute times (summary.json) are recorded beside it; they are wall times
-   inside the services and grow with the machine's load.
+4. the coupled run's CPU the same way: its SPH steps x the CPU per step of its SPH domain,
+   plus the wave model's compute time. The run's own compute times (summary.json) are
+   recorded beside it; they are wall times inside the services and grow with the
+   machine's load.
 
 Still water costs per step what a wave train does within a few per cent (the neighbour
 search and the pair loops do not depend on the motion). The result is an extrapolation,
 and is labelled as one.
 
     NUMBA_NUM_THREADS=1 .venv/bin/python benchmarks/whole_flume_cost.py \\
-        configs/coastal_protection.toml --run DIR [--x0 X] [--steps 60]
+        configs/coastal_protection.toml --run DIR [--x0 X] [--steps 30] [--rounds 7]
 
 Results: benchmarks/results/whole_flume_cost_<scene>.json.
 """
@@ -39,6 +44,8 @@ import sys
 import time
 import tomllib
 from pathlib import Path
+
+import numpy as np
 
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
@@ -57,23 +64,43 @@ def tank_scene(scene: dict, x0: float) -> dict:
             "obstacles": scene.get("obstacles", [])}
 
 
-def cpu_per_step(scene: dict, steps: int, warm: int = 5) -> dict:
-    import numba
-
+def tank_solver(scene: dict):
     from components.sph.params import params_from_scene
     from components.sph.solver import Solver
 
-    s = Solver(params_from_scene(scene))
-    for _ in range(warm):
-        s.step(s.dt)
+    return Solver(params_from_scene(scene))
+
+
+def tank_steps(s, steps: int) -> float:
+    """CPU s of this thread for ``steps`` steps of the solver s."""
     t0 = time.thread_time()
     for _ in range(steps):
         s.step(s.dt)
-    cpu = time.thread_time() - t0
-    st = s.store
-    return {"particles": int(st.n), "fluid": int(st.count(0)), "steps": steps,
-            "cpu_s_per_step": cpu / steps, "threads": numba.get_num_threads(),
-            "threading_layer": numba.threading_layer()}
+    return time.thread_time() - t0
+
+
+def interleaved(full, drive, steps: int, rounds: int) -> list[tuple[float, float]]:
+    """(whole-flume, coupled) CPU s per step of each round, the two in ABBA order."""
+    def whole() -> float:
+        return tank_steps(full, steps) / steps
+
+    def coupled() -> float:
+        n, cpu = drive.windows(steps)
+        return cpu / n
+
+    out = []
+    for r in range(rounds):
+        if r % 2 == 0:
+            f, c = whole(), coupled()
+        else:
+            c, f = coupled(), whole()
+        out.append((f, c))
+    return out
+
+
+def _spread(v) -> dict:
+    v = np.asarray(v, dtype=float)
+    return {"median": float(np.median(v)), "min": float(v.min()), "max": float(v.max())}
 
 
 def main() -> None:
@@ -83,7 +110,8 @@ def main() -> None:
                     help="a completed run of the scene (its summary.json)")
     ap.add_argument("--x0", type=float, default=None,
                     help="left end of whole-flume SPH (default: boussinesq.x0)")
-    ap.add_argument("--steps", type=int, default=60)
+    ap.add_argument("--steps", type=int, default=30, help="steps per domain and round")
+    ap.add_argument("--rounds", type=int, default=7)
     ap.add_argument("--out", type=Path, default=None)
     a = ap.parse_args()
     scene = tomllib.loads(a.scene.read_text())
@@ -94,35 +122,50 @@ def main() -> None:
     sph_span = duration - float(summary["sph_start_s"])
     steps_per_s = summary["sph_steps"] / sph_span
     x0 = float(a.x0 if a.x0 is not None else scene["boussinesq"]["x0"])
-    from profile_sph_step import scene_profile
+    import numba
+    from profile_sph_step import StillWaterDrive
 
-    full = cpu_per_step(tank_scene(scene, x0), a.steps)
-    window = float(scene["boussinesq"]["dt"])
-    coupled_dom = scene_profile(str(a.scene), max(3, int(round(0.06 / window))), window)
+    full = tank_solver(tank_scene(scene, x0))
+    tank_steps(full, 5)                                   # warm-up
+    drive = StillWaterDrive(str(a.scene), float(scene["boussinesq"]["dt"]))
+    per_step = interleaved(full, drive, a.steps, a.rounds)
     c = summary["coupling"]
-    coupled_cpu = (summary["sph_steps"] * coupled_dom["cpu_ms_per_step"] * 1e-3
-                   + float(c["bsq_compute_s"]))
     full_steps = steps_per_s * duration
-    full_cpu = full_steps * full["cpu_s_per_step"]
+    bsq = float(c["bsq_compute_s"])
+    ratios = [full_steps * f / (summary["sph_steps"] * cs + bsq) for f, cs in per_step]
+    f_med = float(np.median([f for f, _ in per_step]))
+    c_med = float(np.median([cs for _, cs in per_step]))
+    kind = drive.s.store.kind[:drive.s.store.n_owned]
+    n_fluid = int(np.count_nonzero(kind != 1))
     res = {"bench": "whole_flume_cost", "date": time.strftime("%Y-%m-%d %H:%M:%S %Z"),
            "scene": str(a.scene), "run": str(a.run), "load_avg": os.getloadavg(),
+           "threads": numba.get_num_threads(), "threading_layer": numba.threading_layer(),
+           "rounds": a.rounds, "steps_per_round": a.steps,
            "duration_s": duration, "whole_flume_x0": x0, "x1": scene["sph"]["x1"],
-           "dr": scene["sph"]["dr"], "whole_flume": full,
-           "coupled_sph_domain": coupled_dom,
+           "dr": scene["sph"]["dr"],
+           "whole_flume": {"particles": int(full.store.n), "fluid": int(full.store.count(0)),
+                           "cpu_s_per_step": _spread([f for f, _ in per_step])},
+           "coupled_sph_domain": {"rows": int(drive.s.store.n_owned),
+                                  "fluid_and_buffer": n_fluid,
+                                  "walls": int(drive.s.store.n_owned) - n_fluid,
+                                  "cpu_s_per_step": _spread([cs for _, cs in per_step])},
+           "per_round_cpu_s_per_step": per_step,
            "coupled_run": {"sph_steps": summary["sph_steps"], "sph_start_s":
                            summary["sph_start_s"], "sph_steps_per_sim_s": steps_per_s,
                            "sph_compute_s_measured": c["sph_compute_s"],
-                           "bsq_compute_s": c["bsq_compute_s"],
+                           "bsq_compute_s": bsq,
                            "wall_s_measured": summary["wall_time_s"]},
-           "coupled_cpu_s": coupled_cpu,
+           "coupled_cpu_s": summary["sph_steps"] * c_med + bsq,
            "whole_flume_steps": full_steps,
-           "whole_flume_cpu_s_extrapolated": full_cpu,
-           "ratio_whole_flume_over_coupled": full_cpu / coupled_cpu}
+           "whole_flume_cpu_s_extrapolated": full_steps * f_med,
+           "ratio_whole_flume_over_coupled": _spread(ratios)}
+    ratios_spread = res["ratio_whole_flume_over_coupled"]
     out = a.out or ROOT / "benchmarks" / "results" / f"whole_flume_cost_{a.scene.stem}.json"
     out.write_text(json.dumps(res, indent=1))
-    print(json.dumps({"whole_flume_particles": full["particles"],
-                      "whole_flume_cpu_s": round(full_cpu), "coupled_cpu_s": round(coupled_cpu),
-                      "ratio": round(res["ratio_whole_flume_over_coupled"], 2)}))
+    print(json.dumps({"whole_flume_particles": res["whole_flume"]["particles"],
+                      "whole_flume_cpu_s": round(res["whole_flume_cpu_s_extrapolated"]),
+                      "coupled_cpu_s": round(res["coupled_cpu_s"]),
+                      "ratio": {k: round(v, 2) for k, v in ratios_spread.items()}}))
     print(f"wrote {out}")
 
 
