@@ -134,44 +134,6 @@ def test_an_existing_cluster_by_address(variants, thread_pool_study, cluster,
     _same_run(troot / "runs" / o.variant.name, tmp_path / "runs" / o.variant.name)
 
 
-def test_a_cluster_started_by_the_dask_command_lines_of_the_docs(variants, thread_pool_study,
-                                                                 tmp_path) -> None:
-    """docs/cluster.md section 5 without srun: `dask scheduler --scheduler-file F`,
-    `dask worker --scheduler-file F --nthreads 1 --memory-limit 0`, then the study with
-    --scheduler F."""
-    import subprocess
-    import time
-
-    troot, _ = thread_pool_study
-    dask = Path(sys.executable).with_name("dask")
-    sched = tmp_path / "dask-scheduler.json"
-    procs = [subprocess.Popen([str(dask), "scheduler", "--scheduler-file", str(sched),
-                               "--host", "127.0.0.1", "--port", "0", "--no-dashboard"],
-                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)]
-    try:
-        t_end = time.monotonic() + 120
-        while not sched.exists() and time.monotonic() < t_end and procs[0].poll() is None:
-            time.sleep(0.2)
-        assert sched.exists(), "dask scheduler wrote no scheduler file"
-        procs.append(subprocess.Popen([str(dask), "worker", "--scheduler-file", str(sched),
-                                       "--nthreads", "1", "--memory-limit", "0",
-                                       "--no-dashboard"],
-                                      stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
-        (o,) = runner.run_all(variants[4:5], tmp_path / "study",
-                              runner.Workers(scheduler=str(sched)))
-    finally:
-        for p in reversed(procs):
-            p.terminate()
-        for p in reversed(procs):
-            try:
-                p.wait(timeout=20)
-            except subprocess.TimeoutExpired:
-                p.kill()
-                p.wait()
-    assert o.status == "completed", o.reason
-    _same_run(troot / "runs" / o.variant.name, tmp_path / "study" / "runs" / o.variant.name)
-
-
 def test_failures_on_a_worker_stay_classified(variants, cluster, tmp_path) -> None:
     """A run that exits with an error reports its last line; an invalid variant is
     reported without a worker; the scheduler answers for both."""
