@@ -290,12 +290,20 @@ def bed_wall_top(px, bed_x, bed_z, x0, z_ref, dr):
 
 
 @njit(cache=True)
+def _below_bed_face(px, pz, bed_x, bed_z, x0, z_ref, dr):
+    """pz lies below the face of the bed's dummy particles in px's lattice column."""
+    return pz < bed_wall_top(px, bed_x, bed_z, x0, z_ref, dr) + 0.5 * dr
+
+
+@njit(cache=True)
 def count_escaped(n, kind, x, z, bed_x, bed_z, x0, x1, left, right, z1, poly, poly_start,
                   margin, z_ref, dr):
-    """Fluid particles inside the solid by more than ``margin`` (penetrated a wall). In
-    the bed the depth is measured from the face of its dummy particles (their top node +
-    dr/2, :func:`bed_wall_top`), which on a slope is not the polyline: a particle resting
-    on a staircase step that lies a dr below the polyline is not inside the wall."""
+    """Fluid particles inside the solid by more than ``margin`` (penetrated a wall): the
+    points ``margin`` above, left and right of the particle all lie in it. In the bed the
+    solid is the staircase of its dummy particles' cells (each column's top node + dr/2,
+    :func:`bed_wall_top`), which on a slope is not the polyline: a particle resting on a
+    step a dr below the polyline, or in a step's corner against its riser (below the next
+    column's face, beside it), is not inside the wall."""
     c = 0
     for i in range(n):
         if kind[i] != 0:
@@ -306,9 +314,14 @@ def count_escaped(n, kind, x, z, bed_x, bed_z, x0, x1, left, right, z1, poly, po
                          poly_start) and
                 is_solid(x[i] - margin, z[i], bed_x, bed_z, x0, x1, left, right, z1, poly,
                          poly_start)):
-            if (z[i] < np.interp(x[i], bed_x, bed_z) and x0 <= x[i] <= x1 and
-                    z[i] + margin >= bed_wall_top(x[i], bed_x, bed_z, x0, z_ref, dr)
-                    + 0.5 * dr):
+            # the staircase: the square of half-side margin around the particle inside
+            # every column it overlaps (x - margin, x, x + margin: at most two when
+            # margin <= dr / 2), its top edge below each column's face
+            zt = z[i] + margin
+            if (z[i] < np.interp(x[i], bed_x, bed_z) and x0 <= x[i] <= x1 and not (
+                    _below_bed_face(x[i], zt, bed_x, bed_z, x0, z_ref, dr) and
+                    _below_bed_face(x[i] + margin, zt, bed_x, bed_z, x0, z_ref, dr) and
+                    _below_bed_face(x[i] - margin, zt, bed_x, bed_z, x0, z_ref, dr))):
                 continue
             c += 1
     return c

@@ -186,3 +186,32 @@ def test_a_particle_resting_on_a_bed_step_below_the_polyline_is_not_inside_the_w
     with pytest.raises(SPHInstabilityError) as e:
         s.guard.check_escape(s.store, s.t, 10)
     assert e.value.cause == "escape"
+
+
+def test_a_particle_against_a_bed_steps_riser_is_not_inside_the_wall():
+    """Where the staircase rises by a dr from one column to the next, a particle in the
+    step's corner just past the column boundary, 0.1 dr above the lower column's top node,
+    lies 0.9 dr below the next column's top node but only 0.4 dr below the lower step's
+    face, beside the riser (the n = 40 run-up stopped on one such: docs/results/sph.md):
+    not flagged; moved 0.6 dr into the riser's column, it is."""
+    from components.sph.geometry import bed_wall_top
+
+    s = _slope_solver()
+    g, dr = s.geometry, s.p.dr
+    edges = g.x0 + np.arange(20, 180) * dr               # column boundaries
+    step = np.array([bed_wall_top(e + 0.5 * dr, g.bed_x, g.bed_z, g.x0, g.z_ref, dr)
+                     - bed_wall_top(e - 0.5 * dr, g.bed_x, g.bed_z, g.x0, g.z_ref, dr)
+                     for e in edges])
+    k = int(np.nonzero(np.isclose(step, dr))[0][0])      # a riser of one dr
+    top_next = bed_wall_top(edges[k] + 0.5 * dr, g.bed_x, g.bed_z, g.x0, g.z_ref, dr)
+    i = int(np.nonzero(s.store.kind[: s.store.n] == FLUID)[0][0])
+    s.store["x"][i] = edges[k] + 0.01 * dr
+    s.store["z"][i] = top_next - 0.9 * dr
+    assert s.store["z"][i] + 0.5 * dr < np.interp(edges[k] + np.array([-0.5, 0, 0.5]) * dr,
+                                                  g.bed_x, g.bed_z).min()   # in the polyline
+    s.guard.check_escape(s.store, s.t, 10)
+    assert s.guard.state["escaped"] == 0
+    s.store["x"][i] = edges[k] + 0.6 * dr
+    with pytest.raises(SPHInstabilityError) as e:
+        s.guard.check_escape(s.store, s.t, 10)
+    assert e.value.cause == "escape"
