@@ -163,14 +163,22 @@ def test_services_started_by_srun_run_a_coupled_scene_by_name(cluster, tmp_path)
     assert summary["diagnostics"]["sph"]["n_active"] > 0
 
 
-def _ranks() -> list[psutil.Process]:
-    """The MPI SPH ranks (started by mpiexec's proxies, which srun started), not the
-    launchers whose command lines name them too."""
+def _ranks(cluster: dict) -> list[psutil.Process]:
+    """The MPI SPH ranks of this cluster's job (started by mpiexec's proxies, which srun
+    started; not the launchers whose command lines name them too, nor another test's)."""
     launchers = ("salloc", "srun", "mpiexec", "hydra_pmi_proxy")
-    return [p for p in psutil.process_iter(["cmdline"])
-            if "components.sph.mpi.service:MPISPHService" in " ".join(p.info["cmdline"] or [])
-            and not any(Path(a).name.startswith(launchers)
-                        for a in (p.info["cmdline"] or [""])[:1])]
+    out = []
+    for p in psutil.process_iter(["cmdline"]):
+        argv = p.info["cmdline"] or [""]
+        if ("components.sph.mpi.service:MPISPHService" not in " ".join(argv)
+                or Path(argv[0]).name.startswith(launchers)):
+            continue
+        try:
+            if p.environ().get("SLURM_CONF") == cluster["SLURM_CONF"]:
+                out.append(p)
+        except psutil.Error:
+            pass
+    return out
 
 
 def test_mpi_sph_in_a_slurm_allocation_serves_a_run_and_a_killed_rank_ends_the_job(
@@ -196,7 +204,7 @@ def test_mpi_sph_in_a_slurm_allocation_serves_a_run_and_a_killed_rank_ends_the_j
         assert summary["status"] == "completed"
         assert summary["diagnostics"]["sph"]["mpi"]["ranks"] == 2
 
-        ranks = _ranks()
+        ranks = _ranks(cluster)
         assert len(ranks) == 2, ranks
         ranks[-1].send_signal(signal.SIGKILL)
         gone, alive = psutil.wait_procs(ranks, timeout=30)
