@@ -13,7 +13,6 @@ a study variant on a worker that SLURM started equals the thread pool's bit for 
 
 from __future__ import annotations
 
-import ast
 import json
 import os
 import re
@@ -252,20 +251,14 @@ def test_the_dask_jobqueue_recipe_submits_workers_that_run_a_study_variant(
     it as on the thread pool (the recipe's whole study takes hours; its call is this
     Workers(scheduler=...) path)."""
     pytest.importorskip("dask_jobqueue")
-    from tests.wavecouple.test_study_dask import _recipe, _same_run, _variants
+    from tests.wavecouple.test_study_dask import _recipe, _same_run, _variants, recipe_cluster
     from wavecouple.study import runner
 
     for k, v in cluster.items():
         monkeypatch.setenv(k, v)
     monkeypatch.chdir(tmp_path)                  # sbatch's job output lands here
     code = _recipe().replace("/opt/wavecouple/.venv/bin/python", sys.executable)
-    tree = ast.parse(code)
-    keep = [n for n in tree.body if isinstance(n, ast.Import | ast.ImportFrom)
-            or (isinstance(n, ast.Assign) and any(getattr(t, "id", "") == "cluster"
-                                                  for t in n.targets))]
-    ns: dict = {}
-    exec(compile(ast.Module(keep, []), "docs/cluster.md", "exec"), ns)     # noqa: S102
-    c = ns["cluster"]
+    c = recipe_cluster(code)
     variant = _variants()[4:5]
     (ref,) = runner.run_all(variant, tmp_path / "threads", runner.Workers(jobs=1,
                                                                            threads=True))

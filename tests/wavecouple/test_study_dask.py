@@ -201,6 +201,18 @@ def _recipe() -> str:
     return m.group(1)
 
 
+def recipe_cluster(code: str):
+    """The recipe's imports and its `cluster = SLURMCluster(...)` statement, run; the
+    cluster object (its study call is left out)."""
+    tree = ast.parse(code)
+    keep = [n for n in tree.body if isinstance(n, ast.Import | ast.ImportFrom)
+            or (isinstance(n, ast.Assign) and any(getattr(t, "id", "") == "cluster"
+                                                  for t in n.targets))]
+    ns: dict = {}
+    exec(compile(ast.Module(keep, []), "docs/cluster.md", "exec"), ns)     # noqa: S102
+    return ns["cluster"]
+
+
 @pytest.mark.filterwarnings("ignore:Port 8787 is already in use")   # another dashboard here
 def test_the_slurm_recipe_builds_a_job_script_for_one_thread_workers() -> None:
     """The recipe's cluster statement, run as written (no job is submitted), makes a job
@@ -209,13 +221,7 @@ def test_the_slurm_recipe_builds_a_job_script_for_one_thread_workers() -> None:
     pytest.importorskip("dask_jobqueue")
     code = _recipe()
     assert "runner.Workers(scheduler=cluster.scheduler_address)" in code
-    tree = ast.parse(code)
-    keep = [n for n in tree.body if isinstance(n, ast.Import | ast.ImportFrom)
-            or (isinstance(n, ast.Assign) and any(getattr(t, "id", "") == "cluster"
-                                                  for t in n.targets))]
-    ns: dict = {}
-    exec(compile(ast.Module(keep, []), "docs/cluster.md", "exec"), ns)     # noqa: S102
-    cluster = ns["cluster"]
+    cluster = recipe_cluster(code)
     try:
         script = cluster.job_script()
     finally:
