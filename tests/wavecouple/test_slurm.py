@@ -7,8 +7,9 @@ address by the broker's loopback port, `wavecouple` and `dask` by the venv's, th
 by the coupled demo cut short (the docs' scenes run for hours), and `--exclusive` dropped
 (one node here: an exclusive service would leave none for the next). Oracles: the
 registry lists each service once; the coupled run completes with the SPH service the
-recipe started (its rank count); a killed rank ends the job and the run sees ServiceDied;
-a study variant on a worker that SLURM started equals the thread pool's bit for bit.
+recipe started (which the run finalises; its rank count); a rank killed with SIGKILL
+ends the other and the job, and the name is then refused; a study variant on a worker that
+SLURM started equals the thread pool's bit for bit.
 """
 
 from __future__ import annotations
@@ -80,12 +81,12 @@ class Jobs:
     """Processes started in the background, as the docs' `&`; stopped on leaving."""
 
     def __init__(self, cwd: Path, env: dict) -> None:
-        self.cwd, self.procs = cwd, []
+        self.cwd, self.procs, self.logs = cwd, [], []
         self.env = {**env, "NUMBA_NUM_THREADS": "1"}     # the services' own count
 
-    def start(self, argv: list[str], name: str, env: dict | None = None) -> subprocess.Popen:
-        p = subprocess.Popen(argv, cwd=self.cwd, env={**self.env, **(env or {})},
-                             stdout=open(self.cwd / f"{name}.out", "w"),
+    def start(self, argv: list[str], name: str) -> subprocess.Popen:
+        self.logs.append(open(self.cwd / f"{name}.out", "w"))
+        p = subprocess.Popen(argv, cwd=self.cwd, env=self.env, stdout=self.logs[-1],
                              stderr=subprocess.STDOUT, start_new_session=True)
         self.procs.append(p)
         return p
@@ -103,6 +104,8 @@ class Jobs:
             except subprocess.TimeoutExpired:
                 os.killpg(p.pid, signal.SIGKILL)
                 p.wait()
+        for f in self.logs:
+            f.close()
 
 
 def _listed(table: str) -> list[str]:
@@ -148,15 +151,20 @@ def test_services_started_by_srun_run_a_coupled_scene_by_name(cluster, tmp_path)
     _keys(tmp_path)
     with Jobs(tmp_path, cluster) as jobs:
         head = _broker(jobs)
+        services = []
         for k, line in enumerate(block("srun-services")):
             assert line.startswith("srun "), line
-            jobs.start(here(line, head), f"service{k}")
+            services.append(jobs.start(here(line, head), f"service{k}"))
         listing = _wait_names(head, {"sph", "wave"}, tmp_path, cluster)
         assert _listed(listing).count("sph") == 1
         run = here(block("check-and-run")[1], head, DEMO)
         r = subprocess.run(run, cwd=tmp_path, env=cluster, capture_output=True, text=True,
                            timeout=600)
         assert r.returncode == 0, r.stdout[-1500:] + r.stderr[-1500:]
+        for p in services:                    # the run finalised them: their jobs end
+            assert p.wait(timeout=60) == 0
+    for name in ("service0", "service1"):
+        assert "stopped (finalized)" in (tmp_path / f"{name}.out").read_text()
     summary = json.loads((tmp_path / "out" / "fb" / "summary.json").read_text())
     assert summary["status"] == "completed"
     assert summary["diagnostics"]["sph"]["n_active"] > 0
