@@ -4,9 +4,10 @@ dask-jobqueue lines.
 Root only, with SLURM's daemons from Debian's packages (scripts/install_system_deps.sh
 installs slurmctld, slurmd and slurm-client); skips with a reason otherwise. Private to the
 tests that start it: its own slurm.conf (passed as SLURM_CONF) in a temporary folder, free
-ports, a cluster name from the process id. auth/none and cred/none (no munge daemon: the
-controller listens on loopback and lives as long as the test module); proctrack/pgid and
-task/none (no cgroups in a container). One partition, ``compute`` (the recipe's queue),
+ports, a cluster name from the process id, and its own munge daemon with a fresh random
+key (SLURM's daemons listen on every address: without munge's credentials anyone who
+reaches the machine could run jobs on it); proctrack/pgid and task/none (no cgroups in a
+container). One partition, ``compute`` (the recipe's queue),
 that lets jobs share the node's CPUs: the recipes start a service per job, more jobs than
 this machine has cores. On leaving, its jobs are cancelled and both daemons stopped.
 """
@@ -25,7 +26,8 @@ from pathlib import Path
 
 import psutil
 
-DAEMONS = ("slurmctld", "slurmd", "srun", "sbatch", "squeue", "scancel", "sinfo")
+DAEMONS = ("slurmctld", "slurmd", "munged", "srun", "salloc", "sbatch", "squeue", "scancel",
+           "sinfo")
 PARTITION = "compute"
 CPUS = 8                  # declared: jobs share the 2 cores (OverSubscribe), as services do
 
@@ -50,14 +52,14 @@ def node_name() -> str:
     return socket.gethostname().split(".")[0]
 
 
-def _conf(d: Path) -> str:
+def _conf(d: Path, munge_socket: Path) -> str:
     mem_mb = int(psutil.virtual_memory().total / 2**20 * 0.8)
     return "\n".join([
         f"ClusterName=wc{os.getpid()}",
         f"SlurmctldHost={node_name()}(127.0.0.1)",
         f"SlurmctldPort={_free_port()}", f"SlurmdPort={_free_port()}",
         "SlurmUser=root", "SlurmdUser=root",
-        "AuthType=auth/none", "CredType=cred/none",
+        "AuthType=auth/munge", "CredType=cred/munge", f"AuthInfo=socket={munge_socket}",
         f"StateSaveLocation={d / 'state'}", f"SlurmdSpoolDir={d / 'spool'}",
         f"SlurmctldPidFile={d / 'slurmctld.pid'}", f"SlurmdPidFile={d / 'slurmd.pid'}",
         f"SlurmctldLogFile={d / 'slurmctld.log'}", f"SlurmdLogFile={d / 'slurmd.log'}",
@@ -81,13 +83,54 @@ def _idle(env: dict) -> bool:
 
 
 @contextmanager
+def _munge() -> Iterator[Path]:
+    """A munge daemon with a fresh random key; yields its socket. Its folder is outside the
+    tests' private ones: munged wants the socket's folder searchable by every user."""
+    import tempfile
+
+    d = Path(tempfile.mkdtemp(prefix="wavecouple-munge-"))
+    d.chmod(0o711)
+    key = d / "munge.key"
+    key.write_bytes(os.urandom(1024))
+    key.chmod(0o400)
+    sock = d / "munge.socket"
+    p = subprocess.Popen(["munged", "-F", f"--socket={sock}", f"--key-file={key}",
+                          f"--pid-file={d / 'munged.pid'}", f"--log-file={d / 'munged.log'}",
+                          f"--seed-file={d / 'munged.seed'}"],
+                         stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                         start_new_session=True)
+    try:
+        t_end = time.monotonic() + 20
+        while not sock.exists():
+            if p.poll() is not None:
+                raise RuntimeError(f"munged exited {p.returncode}: {p.stderr.read()[-500:]}")
+            if time.monotonic() > t_end:
+                raise RuntimeError("munged: no socket after 20 s")
+            time.sleep(0.05)
+        yield sock
+    finally:
+        p.terminate()
+        try:
+            p.wait(timeout=10)
+        except subprocess.TimeoutExpired:
+            p.kill()
+            p.wait()
+        shutil.rmtree(d, ignore_errors=True)
+
+
+@contextmanager
 def cluster(d: Path) -> Iterator[dict]:
     """Start the cluster in folder d; yields the environment (os.environ + SLURM_CONF)
     that srun, sbatch and dask-jobqueue need."""
+    with _munge() as sock:
+        yield from _cluster(d, sock)
+
+
+def _cluster(d: Path, munge_socket: Path) -> Iterator[dict]:
     for sub in ("state", "spool"):
         (d / sub).mkdir(parents=True, exist_ok=True)
     conf = d / "slurm.conf"
-    conf.write_text(_conf(d))
+    conf.write_text(_conf(d, munge_socket))
     env = {**os.environ, "SLURM_CONF": str(conf)}
     procs: list[subprocess.Popen] = []
     try:

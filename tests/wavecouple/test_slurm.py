@@ -282,3 +282,16 @@ def test_the_dask_jobqueue_recipe_submits_workers_that_run_a_study_variant(
     assert "RUNNING" in jobs, jobs
     assert o.status == "completed", o.reason
     _same_run(ref.out, o.out)
+
+
+def test_the_cluster_refuses_a_client_without_its_munge_key(cluster, tmp_path) -> None:
+    """SLURM's daemons listen on every address; the cluster takes only credentials made
+    with its own munge key (a client of another munge daemon, another key, is refused)."""
+    with slurm._munge() as other:
+        conf = Path(cluster["SLURM_CONF"]).read_text()
+        foreign = tmp_path / "foreign.conf"
+        foreign.write_text(re.sub(r"AuthInfo=socket=\S+", f"AuthInfo=socket={other}", conf))
+        r = subprocess.run(["srun", "-n1", "true"], env={**cluster, "SLURM_CONF": str(foreign)},
+                           capture_output=True, text=True, timeout=60)
+    assert r.returncode != 0, r.stdout + r.stderr
+    assert subprocess.run(["srun", "-n1", "true"], env=cluster, timeout=60).returncode == 0
