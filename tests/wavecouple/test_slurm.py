@@ -191,9 +191,10 @@ def _ranks(cluster: dict) -> list[psutil.Process]:
 def test_mpi_sph_in_a_slurm_allocation_serves_a_run_and_a_killed_rank_ends_the_job(
         cluster, tmp_path) -> None:
     """Section 6: the MPI SPH line, the mpich wheel's mpiexec inside salloc: rank 0 alone
-    registers; a coupled run with sph.ranks equal to the job's ranks connects by name and
-    completes on both ranks; then a rank killed with SIGKILL ends the other and the
-    allocation, and a run that asks for the name is refused."""
+    registers; a coupled run with sph.ranks equal to the job's ranks connects by name,
+    completes on both ranks and finalises the job; started again, a rank killed with
+    SIGKILL ends the other and the allocation, and a run that asks for the name is
+    refused."""
     _keys(tmp_path)
     (line, run_line) = block("mpi-job")
     line = re.sub(r"-N\d+ -n\d+", "-N1 -n2", line).replace("mpiexec -n 8", "mpiexec -n 2")
@@ -211,13 +212,25 @@ def test_mpi_sph_in_a_slurm_allocation_serves_a_run_and_a_killed_rank_ends_the_j
         assert summary["status"] == "completed"
         assert summary["diagnostics"]["sph"]["mpi"]["ranks"] == 2
 
-        ranks = _ranks(cluster)
+        assert job.wait(timeout=60) == 0        # the run finalised it: the job ends
+
+        job = jobs.start(here(line, head), "sph-again")          # the same line again
+        _wait_names(head, {"sph"}, tmp_path, cluster)
+        t_end = time.monotonic() + 30
+        while len(ranks := _ranks(cluster)) < 2 and time.monotonic() < t_end:
+            time.sleep(0.1)
         assert len(ranks) == 2, ranks
         ranks[-1].send_signal(signal.SIGKILL)
         gone, alive = psutil.wait_procs(ranks, timeout=30)
         assert not alive, f"ranks left behind: {alive}"
         job.wait(timeout=30)
         assert job.returncode != 0
+        ls = here(block("check-and-run")[0], head)
+        t_end = time.monotonic() + 20                  # dropped after 1.5 s of silence
+        while "sph" in _listed(subprocess.run(ls, cwd=tmp_path, env=cluster, text=True,
+                                              capture_output=True, timeout=60).stdout):
+            assert time.monotonic() < t_end, "the dead job's name is still registered"
+            time.sleep(0.3)
         after = [a if a != "out/run" else "out/after" for a in run]
         r = subprocess.run(after, cwd=tmp_path, env=cluster, capture_output=True, text=True,
                            timeout=120)
