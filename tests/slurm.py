@@ -42,7 +42,7 @@ def unavailable() -> str:
     return ""
 
 
-def _free_port() -> int:
+def free_port() -> int:
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
         return s.getsockname()[1]
@@ -57,7 +57,7 @@ def _conf(d: Path, munge_socket: Path) -> str:
     return "\n".join([
         f"ClusterName=wc{os.getpid()}",
         f"SlurmctldHost={node_name()}(127.0.0.1)",
-        f"SlurmctldPort={_free_port()}", f"SlurmdPort={_free_port()}",
+        f"SlurmctldPort={free_port()}", f"SlurmdPort={free_port()}",
         "SlurmUser=root", "SlurmdUser=root",
         "AuthType=auth/munge", "CredType=cred/munge", f"AuthInfo=socket={munge_socket}",
         f"StateSaveLocation={d / 'state'}", f"SlurmdSpoolDir={d / 'spool'}",
@@ -122,49 +122,54 @@ def _munge() -> Iterator[Path]:
 def cluster(d: Path) -> Iterator[dict]:
     """Start the cluster in folder d; yields the environment (os.environ + SLURM_CONF)
     that srun, sbatch and dask-jobqueue need."""
-    with _munge() as sock:
-        yield from _cluster(d, sock)
-
-
-def _cluster(d: Path, munge_socket: Path) -> Iterator[dict]:
     for sub in ("state", "spool"):
         (d / sub).mkdir(parents=True, exist_ok=True)
-    conf = d / "slurm.conf"
-    conf.write_text(_conf(d, munge_socket))
-    env = {**os.environ, "SLURM_CONF": str(conf)}
-    procs: list[subprocess.Popen] = []
-    try:
-        for daemon in ("slurmctld", "slurmd"):
-            procs.append(subprocess.Popen([daemon, "-D"], env=env, stdout=subprocess.DEVNULL,
-                                          stderr=open(d / f"{daemon}.out", "w"),
-                                          start_new_session=True))
-            time.sleep(0.5)
-        t_end = time.monotonic() + 30
-        while not _idle(env):
-            for p in procs:
-                if p.poll() is not None:
-                    raise RuntimeError(f"SLURM: {p.args[0]} exited {p.returncode}: "
-                                       f"{(d / (p.args[0] + '.out')).read_text()[-500:]}")
-            if time.monotonic() > t_end:
-                raise RuntimeError(f"SLURM: the node is not idle after 30 s; see {d}")
-            time.sleep(0.2)
-        yield env
-    finally:
-        subprocess.run(["scancel", "--full", "--partition", PARTITION], env=env,
-                       capture_output=True, timeout=20)
-        t_end = time.monotonic() + 20
-        while time.monotonic() < t_end:
-            r = subprocess.run(["squeue", "-h"], env=env, capture_output=True, text=True,
-                               timeout=10)
-            if r.returncode != 0 or not r.stdout.strip():
-                break
-            time.sleep(0.3)
-        for p in reversed(procs):
-            if p.poll() is None:
-                os.killpg(p.pid, signal.SIGTERM)
-        for p in reversed(procs):
-            try:
-                p.wait(timeout=20)
-            except subprocess.TimeoutExpired:
-                os.killpg(p.pid, signal.SIGKILL)
-                p.wait()
+    with _munge() as munge_socket:
+        conf = d / "slurm.conf"
+        conf.write_text(_conf(d, munge_socket))
+        env = {**os.environ, "SLURM_CONF": str(conf)}
+        procs: list[subprocess.Popen] = []
+        logs = []
+        try:
+            for daemon in ("slurmctld", "slurmd"):
+                logs.append(open(d / f"{daemon}.out", "w"))
+                procs.append(subprocess.Popen([daemon, "-D"], env=env,
+                                              stdout=subprocess.DEVNULL, stderr=logs[-1],
+                                              start_new_session=True))
+                time.sleep(0.5)
+            t_end = time.monotonic() + 30
+            while not _idle(env):
+                for p in procs:
+                    if p.poll() is not None:
+                        raise RuntimeError(f"SLURM: {p.args[0]} exited {p.returncode}: "
+                                           f"{(d / (p.args[0] + '.out')).read_text()[-500:]}")
+                if time.monotonic() > t_end:
+                    raise RuntimeError(f"SLURM: the node is not idle after 30 s; see {d}")
+                time.sleep(0.2)
+            yield env
+        finally:
+            _stop(env, procs)
+            for f in logs:
+                f.close()
+
+
+def _stop(env: dict, procs: list[subprocess.Popen]) -> None:
+    """Cancel the cluster's jobs, wait for them to leave the queue, stop the daemons."""
+    subprocess.run(["scancel", "--full", "--partition", PARTITION], env=env,
+                   capture_output=True, timeout=20)
+    t_end = time.monotonic() + 20
+    while time.monotonic() < t_end:
+        r = subprocess.run(["squeue", "-h"], env=env, capture_output=True, text=True,
+                           timeout=10)
+        if r.returncode != 0 or not r.stdout.strip():
+            break
+        time.sleep(0.3)
+    for p in reversed(procs):
+        if p.poll() is None:
+            os.killpg(p.pid, signal.SIGTERM)
+    for p in reversed(procs):
+        try:
+            p.wait(timeout=20)
+        except subprocess.TimeoutExpired:
+            os.killpg(p.pid, signal.SIGKILL)
+            p.wait()

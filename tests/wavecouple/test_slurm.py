@@ -19,7 +19,6 @@ import os
 import re
 import shlex
 import signal
-import socket
 import subprocess
 import sys
 import time
@@ -41,6 +40,20 @@ DEMO = ["--set", "sph.dr=0.05", "--set", "scene.duration=0.5"]
 def cluster(tmp_path_factory):
     with slurm.cluster(tmp_path_factory.mktemp("slurm")) as env:
         yield env
+
+
+@pytest.fixture(scope="module")
+def variant_on_threads(tmp_path_factory):
+    """A study variant (test_study_dask's short wave-model run) and its run on the thread
+    pool: what a worker that SLURM started must give bit for bit."""
+    from tests.wavecouple.test_study_dask import _variants
+    from wavecouple.study import runner
+
+    variant = _variants()[4:5]
+    (ref,) = runner.run_all(variant, tmp_path_factory.mktemp("threads"),
+                            runner.Workers(jobs=1, threads=True))
+    assert ref.status == "completed", ref.reason
+    return variant, ref
 
 
 def block(marker: str) -> list[str]:
@@ -69,12 +82,6 @@ def here(line: str, head: str, scene: list[str] | None = None) -> list[str]:
         argv[at:at + 1] = [str(ROOT / "configs" / "demo.toml")]
         argv += scene
     return argv
-
-
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 class Jobs:
@@ -118,22 +125,24 @@ def _listed(table: str) -> list[str]:
     return names
 
 
-def _wait_names(head: str, names: set[str], cwd: Path, env: dict, timeout: float = 60):
-    """`wavecouple ls` until every name is listed; its output."""
+def _wait_names(head: str, names: set[str], cwd: Path, env: dict, timeout: float = 60,
+                gone: bool = False) -> str:
+    """`wavecouple ls` until every name is listed (gone: until none is); its output."""
     ls = here(block("check-and-run")[0], head)
     t_end = time.monotonic() + timeout
     while True:
         r = subprocess.run(ls, cwd=cwd, env=env, capture_output=True, text=True, timeout=60)
-        if r.returncode == 0 and names <= set(_listed(r.stdout)):
+        listed = set(_listed(r.stdout))
+        if r.returncode == 0 and (not names & listed if gone else names <= listed):
             return r.stdout
-        assert time.monotonic() < t_end, f"not registered after {timeout} s: {r.stdout}" \
-            f"{r.stderr}"
+        assert time.monotonic() < t_end, \
+            f"{'still' if gone else 'not'} registered after {timeout} s: {r.stdout}{r.stderr}"
         time.sleep(0.3)
 
 
 def _broker(jobs: Jobs) -> str:
     """The docs' broker line on a free port; its loopback address."""
-    port = _free_port()
+    port = slurm.free_port()
     (line,) = block("broker-line")
     jobs.start(here(line.replace(":5550", f":{port}"), ""), "broker")
     return f"tcp://127.0.0.1:{port}"
@@ -225,31 +234,25 @@ def test_mpi_sph_in_a_slurm_allocation_serves_a_run_and_a_killed_rank_ends_the_j
         assert not alive, f"ranks left behind: {alive}"
         job.wait(timeout=30)
         assert job.returncode != 0
-        ls = here(block("check-and-run")[0], head)
-        t_end = time.monotonic() + 20                  # dropped after 1.5 s of silence
-        while "sph" in _listed(subprocess.run(ls, cwd=tmp_path, env=cluster, text=True,
-                                              capture_output=True, timeout=60).stdout):
-            assert time.monotonic() < t_end, "the dead job's name is still registered"
-            time.sleep(0.3)
+        _wait_names(head, {"sph"}, tmp_path, cluster, timeout=20, gone=True)   # 1.5 s silent
         after = [a if a != "out/run" else "out/after" for a in run]
         r = subprocess.run(after, cwd=tmp_path, env=cluster, capture_output=True, text=True,
                            timeout=120)
-        assert r.returncode != 0 and "sph" in r.stderr, r.stderr
+        assert r.returncode != 0 and "no live service named 'sph'" in r.stderr, r.stderr
 
 
-def test_a_dask_worker_started_by_srun_runs_a_study_variant(cluster, tmp_path) -> None:
+def test_a_dask_worker_started_by_srun_runs_a_study_variant(cluster, variant_on_threads,
+                                                            tmp_path) -> None:
     """Section 5: `dask scheduler`, the `srun ... dask worker` line (one node, one task
     here), a study variant through the scheduler file, equal to the thread pool's."""
-    from tests.wavecouple.test_study_dask import _same_run, _variants
+    from tests.wavecouple.test_study_dask import _same_run
     from wavecouple.study import runner
 
     lines = block("dask-lines")
     sched = tmp_path / "dask-scheduler.json"
     lines = [ln.replace("~/dask-scheduler.json", str(sched)) for ln in lines]
     lines[1] = re.sub(r"-N\d+ --ntasks-per-node=\d+", "-N1 --ntasks-per-node=1", lines[1])
-    variant = _variants()[4:5]
-    (ref,) = runner.run_all(variant, tmp_path / "threads", runner.Workers(jobs=1,
-                                                                           threads=True))
+    variant, ref = variant_on_threads
     with Jobs(tmp_path, cluster) as jobs:
         jobs.start(here(lines[0], "") + ["--host", "127.0.0.1", "--port", "0",
                                          "--no-dashboard"], "scheduler")
@@ -266,13 +269,13 @@ def test_a_dask_worker_started_by_srun_runs_a_study_variant(cluster, tmp_path) -
 
 @pytest.mark.filterwarnings("ignore:Port 8787 is already in use")   # another dashboard here
 def test_the_dask_jobqueue_recipe_submits_workers_that_run_a_study_variant(
-        cluster, tmp_path, monkeypatch) -> None:
+        cluster, variant_on_threads, tmp_path, monkeypatch) -> None:
     """The SLURMCluster recipe as written, but for the environment's interpreter path:
     sbatch submits its job, the worker joins the study's scheduler, and a variant runs on
     it as on the thread pool (the recipe's whole study takes hours; its call is this
     Workers(scheduler=...) path)."""
     pytest.importorskip("dask_jobqueue")
-    from tests.wavecouple.test_study_dask import _recipe, _same_run, _variants, recipe_cluster
+    from tests.wavecouple.test_study_dask import _recipe, _same_run, recipe_cluster
     from wavecouple.study import runner
 
     for k, v in cluster.items():
@@ -280,9 +283,7 @@ def test_the_dask_jobqueue_recipe_submits_workers_that_run_a_study_variant(
     monkeypatch.chdir(tmp_path)                  # sbatch's job output lands here
     code = _recipe().replace("/opt/wavecouple/.venv/bin/python", sys.executable)
     c = recipe_cluster(code)
-    variant = _variants()[4:5]
-    (ref,) = runner.run_all(variant, tmp_path / "threads", runner.Workers(jobs=1,
-                                                                           threads=True))
+    variant, ref = variant_on_threads
     try:
         assert "cluster.scale(jobs=16)" in code
         c.scale(jobs=1)                          # one job here, not the recipe's 16
