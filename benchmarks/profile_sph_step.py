@@ -65,8 +65,7 @@ def timed_step(s, dt: float, tm: Timer) -> None:
     pairs = s.search.pairs()
     for stage in ("state", "walls", "forces", "post"):
         if stage == "forces":
-            for r in sc.accumulators:
-                tm("zero", sch.zero_rows, n, s.store[r])
+            tm("zero", sch.zero_rows, n, tuple(s.store[r] for r in sc.accumulators))
         for u, args, fn in sc._bound[stage]:
             tm(u.name, invoke, u, n, pairs, args, fn)
     tm("kicks", s.integ.kicks_correct, dt)

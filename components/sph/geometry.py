@@ -21,7 +21,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit
+from numba import njit, prange
 
 SOLID_DISTANCE_MIN = 0.45  # fluid nodes closer than this (in dr) to a wall are dropped
 # a fluid box's top may lie this far (in dr) off the particle rows: each row carries dr of
@@ -295,7 +295,7 @@ def _below_bed_face(px, pz, bed_x, bed_z, x0, z_ref, dr):
     return pz < bed_wall_top(px, bed_x, bed_z, x0, z_ref, dr) + 0.5 * dr
 
 
-@njit(cache=True)
+@njit(cache=True, parallel=True, nogil=True)
 def count_escaped(n, kind, x, z, bed_x, bed_z, x0, x1, left, right, z1, poly, poly_start,
                   margin, z_ref, dr):
     """Fluid particles inside the solid by more than ``margin`` (penetrated a wall): the
@@ -305,7 +305,7 @@ def count_escaped(n, kind, x, z, bed_x, bed_z, x0, x1, left, right, z1, poly, po
     step a dr below the polyline, or in a step's corner against its riser (below the next
     column's face, beside it), is not inside the wall."""
     c = 0
-    for i in range(n):
+    for i in prange(n):
         if kind[i] != 0:
             continue
         if (is_solid(x[i], z[i] + margin, bed_x, bed_z, x0, x1, left, right, z1, poly,

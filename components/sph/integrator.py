@@ -28,18 +28,26 @@ from numba import njit, prange
 
 
 @njit(cache=True, parallel=True, nogil=True)
-def kick_predict(n, kind, f, fh, rate, hdt):
+def kick_predict(n, kind, fs, fhs, rates, hdt):
+    """Every integrated field at once (one parallel region): ``fs``, ``fhs``, ``rates`` are
+    tuples of the fields, their half-step copies and their rates, in the same order."""
+    m = len(fs)
     for i in prange(n):
         if kind[i] == 0:
-            fh[i] = f[i] + hdt * rate[i]
-            f[i] = fh[i] + hdt * rate[i]
+            for q in range(m):
+                r = rates[q][i]
+                fh = fs[q][i] + hdt * r
+                fhs[q][i] = fh
+                fs[q][i] = fh + hdt * r
 
 
 @njit(cache=True, parallel=True, nogil=True)
-def kick_correct(n, kind, f, fh, rate, hdt):
+def kick_correct(n, kind, fs, fhs, rates, hdt):
+    m = len(fs)
     for i in prange(n):
         if kind[i] == 0:
-            f[i] = fh[i] + hdt * rate[i]
+            for q in range(m):
+                fs[q][i] = fhs[q][i] + hdt * rates[q][i]
 
 
 @njit(cache=True, parallel=True, nogil=True)
@@ -83,11 +91,16 @@ class KickDriftKick:
         self.dt_rest = self.p["cfl"] * self.p["h"] / self.p["c0"]
         self.limits = {"cfl": self.dt_rest, "force": math.inf, "viscous": math.inf}
 
+    def _kicked(self) -> tuple[tuple, tuple, tuple]:
+        """(fields, half-step copies, rates) of the integrated pairs, as the kicks take them."""
+        s = self.store
+        pairs = self.scheme.integrated
+        return (tuple(s[f] for f, _ in pairs), tuple(s[f + "_h"] for f, _ in pairs),
+                tuple(s[r] for _, r in pairs))
+
     def kicks_predict(self, dt: float) -> None:
         s = self.store
-        n = s.n_owned
-        for f, r in self.scheme.integrated:
-            kick_predict(n, s.kind, s[f], s[f + "_h"], s[r], 0.5 * dt)
+        kick_predict(s.n_owned, s.kind, *self._kicked(), 0.5 * dt)
 
     def drift(self, dt: float) -> None:
         s = self.store
@@ -95,9 +108,7 @@ class KickDriftKick:
 
     def kicks_correct(self, dt: float) -> None:
         s = self.store
-        n = s.n_owned
-        for f, r in self.scheme.integrated:
-            kick_correct(n, s.kind, s[f], s[f + "_h"], s[r], 0.5 * dt)
+        kick_correct(s.n_owned, s.kind, *self._kicked(), 0.5 * dt)
 
     def next_dt(self) -> float:
         s = self.store

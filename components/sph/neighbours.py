@@ -56,9 +56,32 @@ def bounding_box(n, x, z, scratch):
     return Box(lo_x.min(), hi_x.max(), lo_z.min(), hi_z.max())
 
 
+@njit(cache=True, nogil=True)
+def _block_total(counts, ka, kb):
+    """Particles in cells [ka, kb) over every chunk."""
+    t = 0
+    for k in range(ka, kb):
+        for c in range(counts.shape[0]):
+            t += counts[c, k]
+    return t
+
+
+@njit(cache=True, nogil=True)
+def _block_prefix(counts, cell_start, ka, kb, s):
+    """The exclusive prefix over (cell, chunk) of cells [ka, kb), from s: cell_start of each
+    cell, and counts[c, k] replaced by chunk c's first slot in cell k."""
+    for k in range(ka, kb):
+        cell_start[k] = s
+        for c in range(counts.shape[0]):
+            t = counts[c, k]
+            counts[c, k] = s
+            s += t
+
+
 @njit(cache=True, parallel=True, nogil=True)
-def cell_sort(n, x, z, x0, z0, inv_cs, ncx, ncz, cell, counts, cell_start, order):
-    """Counting sort of particles into cells; fills cell, cell_start[ncell+1], order[n]."""
+def cell_sort(n, x, z, x0, z0, inv_cs, ncx, ncz, cell, counts, cell_start, order, block):
+    """Counting sort of particles into cells; fills cell, cell_start[ncell+1], order[n]
+    (``block``: NCHUNK + 1 scratch integers)."""
     nch = NCHUNK
     ncell = ncx * ncz
     for c in prange(nch):
@@ -74,14 +97,18 @@ def cell_sort(n, x, z, x0, z0, inv_cs, ncx, ncz, cell, counts, cell_start, order
             k = cx + ncx * cz
             cell[i] = k
             counts[c, k] += 1
-    s = 0
-    for k in range(ncell):
-        cell_start[k] = s
-        for c in range(nch):
-            t = counts[c, k]
-            counts[c, k] = s
-            s += t
-    cell_start[ncell] = s
+    # the exclusive prefix over (cell, chunk), in NCHUNK blocks of cells: block totals in
+    # parallel, their prefix, then each block's own prefix from its offset in parallel.
+    # A block's total reads every chunk's counts: the write to block between the loops
+    # keeps numba from fusing the two prange(NCHUNK) loops into one
+    block[0] = 0
+    for q in prange(nch):
+        block[q + 1] = _block_total(counts, q * ncell // nch, (q + 1) * ncell // nch)
+    for q in range(nch):
+        block[q + 1] += block[q]
+    for q in prange(nch):
+        _block_prefix(counts, cell_start, q * ncell // nch, (q + 1) * ncell // nch, block[q])
+    cell_start[ncell] = block[nch]
     for c in prange(nch):
         a = c * n // nch
         b = (c + 1) * n // nch
@@ -230,6 +257,7 @@ class NeighbourSearch:
         self.x0 = self.z0 = 0.0
         self.ncx = self.ncz = 1
         self._bbox = np.zeros((4, NCHUNK))
+        self._block = np.zeros(NCHUNK + 1, dtype=np.int64)
         self.grid_params = np.zeros(5)  # x0, z0, cs, ncx, ncz of the current grid (in place)
         # the pair kernels through their specialisations (components/jit.py): the positions
         # are the caller's (checked), every other argument is this object's, of fixed types
@@ -270,7 +298,7 @@ class NeighbourSearch:
         self.n = n
         self.grid(n, x, z)
         cell_sort(n, x, z, self.x0, self.z0, 1.0 / self.cs, self.ncx, self.ncz, self.cell,
-                  self.counts, self.cell_start, self.order)
+                  self.counts, self.cell_start, self.order, self._block)
 
     def build(self, n: int, x: np.ndarray, z: np.ndarray) -> None:
         """Cell lists and pair arrays for particles ``[0, n)``."""

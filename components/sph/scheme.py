@@ -117,9 +117,12 @@ def derive_params(p, models: list[Model]) -> dict[str, float]:
 
 
 @njit(cache=True, parallel=True, nogil=True)
-def zero_rows(n, a):
+def zero_rows(n, arrays):
+    """Rows [0, n) of every array of the tuple ``arrays`` set to 0 (one parallel region)."""
+    m = len(arrays)
     for i in prange(n):
-        a[i] = 0.0
+        for q in range(m):
+            arrays[q][i] = 0.0
 
 
 class Scheme:
@@ -193,8 +196,7 @@ class Scheme:
         pairs = self.search.pairs()
         for s in STAGES:
             if s == "forces":
-                for r in self.accumulators:
-                    zero_rows(n, self.store[r])
+                zero_rows(n, tuple(self.store[r] for r in self.accumulators))
             for u, args, fn in self._bound[s]:
                 invoke(u, n, pairs, args, fn)
             if self.halo is not None and s != "post":
