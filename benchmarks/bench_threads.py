@@ -23,6 +23,13 @@ spread of the K paired values is the measurement's own, and their median the est
     .venv/bin/python benchmarks/bench_threads.py --load 1 \
         --out benchmarks/results/bench_threads_load1.json
 
+``--interleaved R`` measures in one process instead: R rounds, each ``--block`` steps on 1
+thread and ``--block`` steps on 2 (numba.set_num_threads; the order alternates), so the two
+times of a round are a fraction of a second apart. Beside the dam break it times two controls
+the same way: a compute-bound loop with no memory traffic (its efficiency is what the host
+gives two threads at that moment) and a memory-bound one, the STREAM triad a = b + s c
+over arrays as large as the step's (its efficiency is what the memory system gives).
+
 Results: benchmarks/results/bench_threads.json (one JSON file per invocation).
 """
 
@@ -98,6 +105,88 @@ def paired(dr: float, steps: int, policy: str, k: int) -> dict:
     return res
 
 
+def interleaved_child(spec: dict) -> dict:
+    """The ``--interleaved`` measurement, in this fresh process (see the module docstring)."""
+    os.environ["NUMBA_NUM_THREADS"] = "2"
+    # isort: off
+    import components.sph  # noqa: F401  (chooses the threading layer: before numba runs)
+    import numba
+    # isort: on
+    import numpy as np
+    from bench_sph import dam_break_scene
+
+    from components.sph.params import params_from_scene
+    from components.sph.solver import Solver
+
+    @numba.njit(parallel=True, cache=True)
+    def control(out, reps):
+        for i in numba.prange(out.size):
+            x = 1.0 + i * 1e-9
+            for _ in range(reps):
+                x = np.sqrt(x * 1.0000001 + 1e-9) * 1.0001
+            out[i] = x
+
+    @numba.njit(parallel=True, cache=True)
+    def triad(a, b, c, q):
+        for i in numba.prange(a.size):
+            a[i] = b[i] + q * c[i]
+
+    s = Solver(params_from_scene(dam_break_scene(spec["dr"], "dummy")))
+    buf = np.zeros(256)
+    # three arrays of the store's and the pair arrays' bytes together
+    m = (sum(a.nbytes for a in s.store.f.values()) + s.search.nbytes()) // 24
+    ta, tb, tc = np.zeros(m), np.ones(m), np.ones(m)
+    block = int(spec["block"])
+    for threads in (1, 2):
+        numba.set_num_threads(threads)
+        control(buf, 10)
+        triad(ta, tb, tc, 2.0)
+        for _ in range(spec.get("warm", 20)):
+            s.step(s.dt)
+    times = {(w, t): [] for w in ("sph", "control", "triad") for t in (1, 2)}
+    for r in range(int(spec["rounds"])):
+        for threads in ((1, 2) if r % 2 == 0 else (2, 1)):
+            numba.set_num_threads(threads)
+            t0 = time.perf_counter()
+            for _ in range(block):
+                s.step(s.dt)
+            times[("sph", threads)].append((time.perf_counter() - t0) / block)
+            t0 = time.perf_counter()
+            control(buf, 4000)
+            times[("control", threads)].append(time.perf_counter() - t0)
+            t0 = time.perf_counter()
+            for _ in range(block):
+                triad(ta, tb, tc, 2.0)
+            times[("triad", threads)].append((time.perf_counter() - t0) / block)
+    out = {"dr": spec["dr"], "particles": int(s.store.n), "rounds": int(spec["rounds"]),
+           "block_steps": block, "threading_layer": numba.threading_layer(),
+           "triad_bytes": 3 * 8 * m}
+    for w in ("sph", "control", "triad"):
+        eff = sorted(a / (2 * b) for a, b in zip(times[(w, 1)], times[(w, 2)], strict=True))
+        q = statistics.quantiles(eff, n=4)
+        out[w] = {"efficiency_median": round(statistics.median(eff), 3),
+                  "efficiency_quartiles": [round(q[0], 3), round(q[2], 3)],
+                  "s_1_median": statistics.median(times[(w, 1)]),
+                  "s_2_median": statistics.median(times[(w, 2)])}
+    return out
+
+
+def interleaved(dr: float, rounds: int, block: int) -> dict:
+    """One ``--interleaved`` process for case dr (its JSON)."""
+    spec = {"dr": dr, "rounds": rounds, "block": block}
+    p = subprocess.run([sys.executable, os.path.abspath(__file__), "--interleaved-child",
+                        json.dumps(spec)], capture_output=True, text=True, cwd=ROOT,
+                       timeout=3600)
+    if p.returncode != 0:
+        raise RuntimeError(f"dr {dr} interleaved: {p.stderr[-1500:]}")
+    r = json.loads(p.stdout.strip().splitlines()[-1])
+    print(f"# dr {dr} N {r['particles']} interleaved, {rounds} rounds: efficiency median "
+          f"{r['sph']['efficiency_median']}, quartiles {r['sph']['efficiency_quartiles']}; "
+          f"compute control {r['control']['efficiency_median']}, memory (triad) control "
+          f"{r['triad']['efficiency_median']}", file=sys.stderr, flush=True)
+    return r
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--policies", default="tbb,passive,spin:10000,active")
@@ -107,6 +196,9 @@ def main() -> None:
     ap.add_argument("--load-s", type=float, default=1800.0)
     ap.add_argument("--paired", type=int, default=0, metavar="K",
                     help="K adjacent 1/2-thread process pairs per case and policy instead")
+    ap.add_argument("--interleaved", type=int, default=0, metavar="R",
+                    help="R rounds of 1/2-thread blocks in one process per case instead")
+    ap.add_argument("--block", type=int, default=10, help="steps per block (--interleaved)")
     ap.add_argument("--out", default=str(OUT))
     a = ap.parse_args()
     cases = [(float(c.split(":")[0]), int(c.split(":")[1])) for c in a.cases.split(",")]
@@ -116,6 +208,11 @@ def main() -> None:
            "background_busy_processes": a.load,
            "metric": "wall s per step of the dam break (bench_sph), best of the repeats; "
                      "efficiency = T1 / (2 T2) per policy"}
+    if a.interleaved:
+        res["metric"] = (f"wall s per step of the dam break (bench_sph), {a.interleaved} "
+                         f"rounds of {a.block} steps on 1 thread and {a.block} on 2 in one "
+                         "process; efficiency T1 / (2 T2) per round: median, quartiles; the "
+                         "same for a compute-bound and a memory-bound (triad) control")
     if a.paired:
         res["metric"] = (f"wall s per step of the dam break (bench_sph), {a.paired} adjacent "
                          "pairs of processes (1 thread, 2 threads); efficiency T1 / (2 T2) "
@@ -126,6 +223,9 @@ def main() -> None:
             time.sleep(2.0)
         runs, summary = [], []
         for dr, steps in cases:
+            if a.interleaved:
+                summary.append(interleaved(dr, a.interleaved, a.block))
+                continue
             for pol in a.policies.split(","):
                 if a.paired:
                     summary.append(paired(dr, steps, pol, a.paired))
@@ -155,4 +255,9 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    if "--interleaved-child" in sys.argv:
+        sys.path.insert(0, str(ROOT))
+        print(json.dumps(interleaved_child(
+            json.loads(sys.argv[sys.argv.index("--interleaved-child") + 1]))))
+    else:
+        main()
