@@ -50,6 +50,7 @@ from numba import njit, prange
 from .bundles import AdamiArrays, CellGrid, Hydro, PointFields
 from .eos import density_of
 from .geometry import nearest_on_segments
+from .kernel import pair_t, symbol_constants, w_of_t
 from .point_sums import point_moments
 from .units import Model, Unit
 from .wall_contact import CONTACT
@@ -86,7 +87,7 @@ def mirror_velocity(px, pz, cg, pf, u, w, h):
 def adami_walls(n, pairs, a, cg, c, noslip, h):
     nbr_start = pairs.nbr_start
     nbr_j = pairs.nbr_j
-    wij = pairs.wij
+    inv_h, cw, _ = symbol_constants(h)
     kind = a.kind
     x = a.x
     z = a.z
@@ -116,7 +117,7 @@ def adami_walls(n, pairs, a, cg, c, noslip, h):
             j = nbr_j[k]
             if kind[j] == 1:
                 continue
-            wk = wij[k]
+            wk = w_of_t(pair_t(x[i] - x[j], z[i] - z[j], inv_h), cw)  # the symbol wij
             sw += wk
             sp += (p[j] + rho[j] * (gx * (x[i] - x[j]) + gz * (z[i] - z[j]))) * wk
             su += u[j] * wk
@@ -163,7 +164,8 @@ ADAMI = Unit("adami_walls", adami_walls, phase="pair",
              writes=("p", "rho", "ut", "wt"),
              params=("gx", "gz", "rho0", "B", "xi", "noslip", "h"),
              fields=(("xm", 0.0), ("zm", 0.0)),
-             bundles=(AdamiArrays, CellGrid, Hydro, "noslip", "h"), doc=__doc__)
+             bundles=(AdamiArrays, CellGrid, Hydro, "noslip", "h"), doc=__doc__,
+             symbols=False)
 
 # the contact force (wall_contact.py) runs after the pair sums, so the fused force loop
 # (scheme.FUSIONS) still matches the core forces stage

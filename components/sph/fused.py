@@ -2,9 +2,11 @@
 
 The same equations as the separate units (``continuity.py``, ``momentum.py``,
 ``viscosity.py``), summed in one loop over the pair arrays so each pair's data is read
-once; the scheme substitutes it (table ``scheme.FUSIONS``) when the forces stage holds
-exactly those core units. The unfused units remain the reference: tests check that the
-fused loop reproduces their sum to rounding. Measured gain: see docs/results/sph.md.
+once; the symbol fij is evaluated in place from the pair's separation (the same bits as
+the neighbour search's), so the pair arrays need carry only nbr_j. The scheme substitutes
+it (table ``scheme.FUSIONS``) when the forces stage holds exactly those core units. The
+unfused units remain the reference: tests check that the fused loop reproduces their sum
+to rounding. Measured gain: see docs/results/sph.md.
 ``alpha`` or ``nu`` of the unused viscosity is 0 (the scheme binds fused_alpha, fused_nu).
 
 Kernel arguments (``bundles.py``): ``pairs`` the pair arrays; ``a`` a ``ForceArrays`` (kind
@@ -18,6 +20,7 @@ from __future__ import annotations
 from numba import njit, prange
 
 from .bundles import DeltaConsts, ForceArrays, FusedVisc
+from .kernel import f_of_t, pair_t, symbol_constants
 from .units import Unit
 
 
@@ -25,7 +28,6 @@ from .units import Unit
 def wcsph_forces(n, pairs, a, d, v):
     nbr_start = pairs.nbr_start
     nbr_j = pairs.nbr_j
-    fij = pairs.fij
     kind = a.kind
     x = a.x
     z = a.z
@@ -50,6 +52,7 @@ def wcsph_forces(n, pairs, a, d, v):
     alpha = v.fused_alpha
     nu = v.fused_nu
     coef = delta * h * c0
+    inv_h, _, cf = symbol_constants(h)
     eta2 = 0.01 * h * h
     c1 = 1.0 / xi
     c2 = 0.5 * c1 * (c1 - 1.0)
@@ -66,9 +69,9 @@ def wcsph_forces(n, pairs, a, d, v):
         sz = 0.0
         for k in range(nbr_start[i], nbr_start[i + 1]):
             j = nbr_j[k]
-            f = fij[k]
             dx = xi_ - x[j]
             dz = zi - z[j]
+            f = f_of_t(pair_t(dx, dz, inv_h), cf)     # the symbol fij, in place
             rhoj = rho[j]
             mj = m[j]
             vj = mj / rhoj
@@ -106,4 +109,5 @@ FUSED = Unit("wcsph_forces", wcsph_forces, phase="pair",
              reads=("kind", "x", "z", "u", "w", "ut", "wt", "m", "rho", "p"),
              writes=("drho", "au", "aw"),
              params=("delta", "h", "c0", "rho0", "B", "xi", "g", "delta_hydro", "fused_alpha",
-                     "fused_nu"), bundles=(ForceArrays, DeltaConsts, FusedVisc), doc=__doc__)
+                     "fused_nu"), bundles=(ForceArrays, DeltaConsts, FusedVisc), doc=__doc__,
+             symbols=False)

@@ -51,6 +51,33 @@ def dwdr(r: float, h: float) -> float:
     return f_of_r(r, h) * r
 
 
+# The pair symbols as the neighbour search stores them and the units that compute them
+# in place evaluate them (the same operations, so the same bits): t = 1 - q/2 of a pair
+# at separation (dx, dz), W = cw t^4 (5 - 4 t) (2q + 1 = 5 - 4t) and F = cf t^3, with
+# cw = 7 / (4 pi h^2) and cf = -35 / (4 pi h^4) (:func:`symbol_constants`).
+@njit(cache=True, inline="always")
+def pair_t(dx: float, dz: float, inv_h: float) -> float:
+    return 1.0 - 0.5 * math.sqrt(dx * dx + dz * dz) * inv_h
+
+
+@njit(cache=True, inline="always")
+def w_of_t(t: float, cw: float) -> float:
+    t3 = t * t * t
+    return cw * t3 * t * (5.0 - 4.0 * t)
+
+
+@njit(cache=True, inline="always")
+def f_of_t(t: float, cf: float) -> float:
+    t3 = t * t * t
+    return cf * t3
+
+
+@njit(cache=True, inline="always")
+def symbol_constants(h: float) -> tuple[float, float, float]:
+    """(1 / h, cw, cf) of :func:`pair_t`, :func:`w_of_t`, :func:`f_of_t`."""
+    return 1.0 / h, 7.0 / (4.0 * math.pi * h * h), -35.0 / (4.0 * math.pi * h * h * h * h)
+
+
 def neighbours_on_lattice(h_over_dr: float) -> float:
     """Expected particles inside the support on a square lattice (area estimate)."""
     return math.pi * (SUPPORT * h_over_dr) ** 2

@@ -11,8 +11,11 @@ Every step (:meth:`NeighbourSearch.build`):
    128-bit mask per particle which candidates are neighbours) and fill (which computes
    distances only for the marked candidates):
    ``nbr_start[i] .. nbr_start[i+1]`` index ``nbr_j`` (int32), ``wij`` = W(r_ij) and
-   ``fij`` with grad_i W_ij = fij (x_i - x_j) — the *precomputed pair symbols* every pair
-   unit consumes (see ``units.py``). ``i`` itself is excluded.
+   ``fij`` with grad_i W_ij = fij (x_i - x_j) — the *precomputed pair symbols* pair
+   units consume (see ``units.py``). ``i`` itself is excluded. When no unit of the scheme
+   reads the symbols (``Unit.symbols``: the fused force loop and the dummy walls evaluate
+   them in place, :mod:`kernel`), ``symbols`` is False and only ``nbr_j`` is filled: the
+   symbols are 16 of a pair's 20 bytes.
 
 ``order`` (particles sorted by cell) lets the scheme permute the store every few steps so
 memory access stays local. Arrays grow by doubling; ``version`` counts reallocations.
@@ -26,7 +29,7 @@ from numba import njit, prange
 from components.jit import Specialised
 
 from .bundles import Box, CellLists, Pairs
-from .kernel import SUPPORT
+from .kernel import SUPPORT, f_of_t, pair_t, symbol_constants, w_of_t
 
 NCHUNK = 8  # counting-sort chunks (>= threads); counts cost NCHUNK x cells x 4 B
 
@@ -181,10 +184,10 @@ def exclusive_scan(n, nnb, start):
 
 
 @njit(cache=True, parallel=True, nogil=True)
-def fill_pairs(n, x, z, h, rc2, cells, mask, out):
+def fill_pairs(n, x, z, h, rc2, cells, mask, out, symbols):
     """The pair arrays ``out`` (a :data:`bundles.Pairs`: nbr_start from ``exclusive_scan``,
-    nbr_j, wij, fij filled) of the candidates ``count_pairs`` marked in ``mask``; ``cells``
-    a :data:`bundles.CellLists`."""
+    nbr_j filled, and wij, fij when ``symbols``) of the candidates ``count_pairs`` marked in
+    ``mask``; ``cells`` a :data:`bundles.CellLists`."""
     ncx = cells.ncx
     ncz = cells.ncz
     cell = cells.cell
@@ -196,9 +199,7 @@ def fill_pairs(n, x, z, h, rc2, cells, mask, out):
     nbr_j = out.nbr_j
     wij = out.wij
     fij = out.fij
-    inv_h = 1.0 / h
-    cw = 7.0 / (4.0 * np.pi * h * h)        # Wendland C2 (kernel.py), constants hoisted
-    cf = -35.0 / (4.0 * np.pi * h * h * h * h)
+    inv_h, cw, cf = symbol_constants(h)
     for i in prange(n):
         k = cell[i]
         cx = k % ncx
@@ -226,13 +227,11 @@ def fill_pairs(n, x, z, h, rc2, cells, mask, out):
                 if hit:
                     j = order[s]
                     if j != i:
-                        ddx = xi - xs[s]
-                        ddz = zi - zs[s]
-                        t = 1.0 - 0.5 * np.sqrt(ddx * ddx + ddz * ddz) * inv_h
-                        t3 = t * t * t
                         nbr_j[p] = j
-                        wij[p] = cw * t3 * t * (5.0 - 4.0 * t)  # 2q + 1 = 5 - 4t
-                        fij[p] = cf * t3
+                        if symbols:
+                            t = pair_t(xi - xs[s], zi - zs[s], inv_h)
+                            wij[p] = w_of_t(t, cw)
+                            fij[p] = f_of_t(t, cf)
                         p += 1
 
 
@@ -244,6 +243,10 @@ class NeighbourSearch:
         self.cs = SUPPORT * self.h
         self.rc2 = self.cs * self.cs
         self.version = 0
+        # whether build fills wij and fij (the scheme clears it when no unit reads them),
+        # and whether the last build did
+        self.symbols = True
+        self.has_symbols = False
         self._alloc_particles(capacity)
         self.nnz_cap = max(capacity * pairs_per_particle, 16)  # sized at the first build
         self.nbr_j = np.zeros(self.nnz_cap, dtype=np.int32)
@@ -315,7 +318,9 @@ class NeighbourSearch:
             self.fij = np.zeros(self.nnz_cap)
             self.version += 1
         self.nnz = nnz
-        self._fill((x, z), (n, x, z, self.h, self.rc2, cells, self.mask, self.pairs()))
+        self._fill((x, z), (n, x, z, self.h, self.rc2, cells, self.mask, self.pairs(),
+                            self.symbols))
+        self.has_symbols = self.symbols
 
     def pairs(self) -> Pairs:
         """The :data:`bundles.Pairs` (nbr_start, nbr_j, wij, fij) every pair unit takes."""

@@ -144,6 +144,9 @@ class Scheme:
             unit, extra = FUSIONS[names]
             self.stages["forces"] = [unit]
             self.params.update(extra(self.params))
+        # the pair symbols wij, fij are filled only when a unit reads them
+        self.symbols = any(u.phase == "pair" and u.symbols for u in self.units())
+        search.symbols = self.symbols
         self.integrated = list(CORE_INTEGRATED)
         for u in self.units():
             for name, value in u.fields:
@@ -191,6 +194,9 @@ class Scheme:
 
     def evaluate(self) -> None:
         """Stages state -> walls -> forces -> post on the current pair arrays."""
+        if self.symbols and not self.search.has_symbols:
+            raise RuntimeError("the pair arrays were built without the symbols wij, fij that "
+                               "this scheme's units read: build the neighbour search again")
         self._bind()
         n = self.store.n
         pairs = self.search.pairs()

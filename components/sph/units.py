@@ -122,6 +122,9 @@ class Unit:
     integrates: tuple[tuple[str, str], ...] = ()
     doc: str = ""
     bundles: tuple = ()
+    # a pair unit that reads the pair symbols wij, fij (False: it reads only nbr_start,
+    # nbr_j, or evaluates the symbols in place with kernel.pair_t and friends)
+    symbols: bool = True
 
     def __post_init__(self) -> None:
         if self.phase not in PHASES:

@@ -90,4 +90,5 @@ def check(params: Mapping[str, float]) -> list[str]:
 
 
 CONTACT = Unit("wall_contact", wall_contact, phase="pair", reads=("kind", "x", "z"),
-               writes=("au", "aw"), params=("contact_rc", "contact_k"), doc=__doc__)
+               writes=("au", "aw"), params=("contact_rc", "contact_k"), doc=__doc__,
+               symbols=False)

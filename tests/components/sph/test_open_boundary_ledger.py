@@ -123,15 +123,16 @@ def _tank_mass(control: str, motion: str, periods: int = 1) -> tuple[list[float]
                                     pytest.param("rows", marks=pytest.mark.slow)])
 def test_tank_keeps_its_water_over_periods(motion):
     """After whole periods of filling and draining the imposed net flux is zero: with the
-    ledger the tank holds its initial water within one particle over 4 periods (dr =
-    H/10), at every period end and on the mean over every period. The ledger acts in whole
+    ledger the tank holds its initial water within one particle over 3 periods (dr =
+    H/10; as long as the tank without the ledger takes to drift past 1.5 particles, test
+    below), at every period end and on the mean over every period. The ledger acts in whole
     particles, 0.7 particle behind the imposed flux, so a period end reads 0 or +-1
     particle (a particle's mass is rho dr^2 with rho up to ~1.01 rho0 here, hence the 1.1)
     and which one depends on round-off: on one machine horizontal read 0, 0, +1.01, 0, on
     another 0, 0, +1.006, +1.005 (period means 0.51, 0.19, -0.15, 0.93). A bound under one
     particle would be a coin toss; the ledger's guarantee is one particle, and without it
     the tank drifts past that (test below)."""
-    ends, means = _tank_mass("ledger", motion, 4)
+    ends, means = _tank_mass("ledger", motion, 3)
     print("particles gained per period end", np.round(ends, 3),
           "period means", np.round(means, 3))
     assert max(abs(d) for d in ends) <= 1.1, ends
@@ -152,8 +153,8 @@ def test_ledger_off_a_row_face_is_bounded():
     """Still level 0.4 dr above a row face: eq. (11) fills the buffer to the rows below
     eta, so the rows carry 0.4 dr u less than the imposed flux and no lattice hole opens
     to pay it. Uniform inflow of 0.2 m/s (ramped) into a channel with an absorbing outlet
-    for 20 s: the smoothed ledger is held at one column, the dropped
-    debt is counted (``forgiven``, positive: owed to the fluid), the raw ledger stays
+    for 14 s: the smoothed ledger reaches one column at about 10 s and is held there, the
+    dropped debt is counted (``forgiven``, positive: owed to the fluid), the raw ledger stays
     within 1.5 columns, and the fluid mass follows in - out within one particle."""
     H_, U, dr = 0.2, 0.2, 0.02
     eta0 = 0.4 * dr
@@ -161,7 +162,7 @@ def test_ledger_off_a_row_face_is_bounded():
     s = C.make(p, outlet_absorb_time=3.0, outlet_level=eta0)
     m0 = float(s.store["m"][: s.store.n][s.store.kind[: s.store.n] == 0].sum())
     led = []
-    C.run(s, C.ramped(C.uniform(U, eta0), 1.0), 20.0,
+    C.run(s, C.ramped(C.uniform(U, eta0), 1.0), 14.0,
           every=lambda sv: led.append(sv.boundary.diagnostics()["inlet"]["ledger"]),
           every_dt=0.05)
     column = 1000.0 * (H_ + eta0) * dr
@@ -169,7 +170,7 @@ def test_ledger_off_a_row_face_is_bounded():
     print("ledger / column", min(led) / column, max(led) / column,
           "forgiven / column", d["inlet"]["forgiven"] / column)
     assert np.max(np.abs(led)) <= 1.5 * column, led
-    assert d["inlet"]["forgiven"] > 0.1 * column
+    assert d["inlet"]["forgiven"] > 0.1 * column     # 0.26 columns at 14 s (0.14 at 12 s)
     n = s.store.n
     mf = float(s.store["m"][:n][s.store.kind[:n] == 0].sum())
     net = d["inlet"]["total"]["mass_flux_in"] + d["outlet"]["total"]["mass_flux_in"]

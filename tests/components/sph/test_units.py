@@ -238,6 +238,11 @@ def test_fused_forces_equal_the_separate_units(viscosity, delta):
 
     ref = Scheme(s.p, st, s.search, fuse=False)
     assert "wcsph_forces" not in [u.name for u in ref.stages["forces"]]
+    # the fused loop evaluates the pair symbols in place: its pairs were built without them
+    assert not s.search.has_symbols
+    with pytest.raises(RuntimeError, match="without the symbols"):
+        ref.evaluate()
+    s.search.build(st.n, st["x"], st["z"])      # the same positions, now with the symbols
     ref.evaluate()
     for a, f in zip(fused, ("au", "aw", "drho"), strict=True):
         b = st[f][: st.n]
