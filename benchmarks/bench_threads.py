@@ -105,6 +105,15 @@ def paired(dr: float, steps: int, policy: str, k: int) -> dict:
     return res
 
 
+def cpu_jiffies() -> tuple[int, int] | None:
+    """(total, steal) CPU time of the machine from /proc/stat (Linux), or None."""
+    try:
+        f = [int(v) for v in Path("/proc/stat").read_text().split("\n")[0].split()[1:]]
+    except (OSError, ValueError):
+        return None
+    return sum(f[:8]), f[7]
+
+
 def interleaved_child(spec: dict) -> dict:
     """The ``--interleaved`` measurement, in this fresh process (see the module docstring)."""
     os.environ["NUMBA_NUM_THREADS"] = "2"
@@ -144,6 +153,7 @@ def interleaved_child(spec: dict) -> dict:
         for _ in range(spec.get("warm", 20)):
             s.step(s.dt)
     times = {(w, t): [] for w in ("sph", "control", "triad") for t in (1, 2)}
+    j0 = cpu_jiffies()
     for r in range(int(spec["rounds"])):
         for threads in ((1, 2) if r % 2 == 0 else (2, 1)):
             numba.set_num_threads(threads)
@@ -161,6 +171,10 @@ def interleaved_child(spec: dict) -> dict:
     out = {"dr": spec["dr"], "particles": int(s.store.n), "rounds": int(spec["rounds"]),
            "block_steps": block, "threading_layer": numba.threading_layer(),
            "triad_bytes": 3 * 8 * m}
+    j1 = cpu_jiffies()
+    if j0 and j1 and j1[0] > j0[0]:
+        # the share of the vCPUs' time the hypervisor gave to other guests meanwhile
+        out["steal_share"] = round((j1[1] - j0[1]) / (j1[0] - j0[0]), 3)
     for w in ("sph", "control", "triad"):
         eff = sorted(a / (2 * b) for a, b in zip(times[(w, 1)], times[(w, 2)], strict=True))
         q = statistics.quantiles(eff, n=4)
@@ -183,7 +197,8 @@ def interleaved(dr: float, rounds: int, block: int) -> dict:
     print(f"# dr {dr} N {r['particles']} interleaved, {rounds} rounds: efficiency median "
           f"{r['sph']['efficiency_median']}, quartiles {r['sph']['efficiency_quartiles']}; "
           f"compute control {r['control']['efficiency_median']}, memory (triad) control "
-          f"{r['triad']['efficiency_median']}", file=sys.stderr, flush=True)
+          f"{r['triad']['efficiency_median']}; steal {r.get('steal_share')}", file=sys.stderr,
+          flush=True)
     return r
 
 
