@@ -404,7 +404,10 @@ class ParticleWriter:
 
 
 class Summary:
-    """summary.json, rewritten atomically (at most every ``every_s`` s, and at the end)."""
+    """summary.json, rewritten atomically (at most every ``every_s`` s, and at the end).
+    On a full disk a periodic rewrite is skipped (the last copy stays whole; the run fails
+    on the output file that found the disk full) and the forced one at the end writes the
+    compact form in place."""
 
     def __init__(self, path: Path, base: dict[str, Any], every_s: float = 1.0):
         self.path, self.data, self.every_s = path, dict(base), every_s
@@ -422,7 +425,12 @@ class Summary:
             try:
                 _atomic_write(self.path, text)
             except OSError as e:
-                if e.errno not in (errno.ENOSPC, errno.EDQUOT) or not force:
+                full = e.errno in (errno.ENOSPC, errno.EDQUOT)
+                if full and not force:
+                    return      # the last copy stays; the run's own files name the disk
+                if not full:
+                    if e.filename is None:      # a write's error names no file
+                        raise OSError(e.errno, e.strerror or str(e), str(self.path)) from e
                     raise
                 self._write_in_place()
             self._last = now

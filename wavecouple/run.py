@@ -485,7 +485,9 @@ class _SummaryBook:
         """The run's end written; the status and reason returned, ``failed`` if summary.json
         itself cannot be written (e.g. the disk is full: the run's status is what matters)."""
         assert self.summary is not None
-        self.summary.update(status=status, reason=reason, wall_time_s=wall_time_s)
+        # the end's fields set without writing: update() writes when a second has passed,
+        # and on a full disk only the forced write below falls back to the compact form
+        self.summary.data.update(status=status, reason=reason, wall_time_s=wall_time_s)
         try:
             self.summary.write(force=True)
         except OSError as e:

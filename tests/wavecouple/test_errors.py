@@ -190,3 +190,42 @@ def test_full_disk_in_the_netcdf_fields_is_one_line(tmp_path: Path) -> None:
         with xr.open_dataset(out / "boussinesq.nc", decode_times=False) as ds:
             assert ds.sizes["t"] >= 1 and bool(ds["eta"].notnull().all())
         assert (out / "gauges.csv").read_bytes().endswith(b"\n")
+
+
+def test_the_end_of_a_run_on_a_full_disk_is_written_in_place(tmp_path: Path) -> None:
+    """A run's end on a full disk, a second or more after summary.json was last written
+    (a slow finish; seen on a fresh clone on a loaded host): the end's fields are set
+    without the periodic write, whose ENOSPC escaped the run as exit 2 with no file named,
+    and the forced write keeps the status in place. On the full disk a periodic rewrite
+    is skipped, leaving the last copy whole (the run fails on its own output files, which
+    name themselves); any other error of it names summary.json."""
+    import errno
+
+    from wavecouple import outputs, run
+
+    with _tmpfs(tmp_path / f"end-{uuid.uuid4().hex[:6]}", "size=64k") as disk:
+        # a run's summary holds more than the compact keys a full disk keeps
+        book = run._SummaryBook(disk / "summary.json", {"status": "running", "reason": "",
+                                                        "diagnostics": "d" * 400})
+        book.open()
+        with open(disk / "filler", "wb", buffering=0) as f:    # the rest of the disk
+            with contextlib.suppress(OSError):
+                while True:
+                    f.write(b"\0" * 4096)
+        book.summary._last -= 10.0                         # the last write long ago
+        status, reason = book.close("failed", "boussinesq.nc: No space left on device", 3.0)
+        assert status == "failed" and reason.startswith("boussinesq.nc"), reason
+        s = json.loads((disk / "summary.json").read_text())
+        assert s["status"] == "failed" and s["reason"].startswith("boussinesq.nc")
+        # a periodic rewrite on the full disk is skipped: the last copy stays whole
+        book.summary._last -= 10.0
+        book.summary.update(sim_time_s=1.0)
+        assert json.loads((disk / "summary.json").read_text()) == s
+        # another error of a periodic rewrite names the file
+        book.summary._last -= 10.0
+        (disk / "summary.json").unlink()
+        (disk / "summary.json").mkdir()
+        with pytest.raises(OSError) as e:
+            book.summary.update(sim_time_s=2.0)
+        assert e.value.errno != errno.ENOSPC and str(disk / "summary.json") in str(e.value)
+    assert outputs.Summary.COMPACT[0] == "status"
