@@ -11,12 +11,19 @@ differ, every ``*.nbi`` / ``*.nbc`` file of numba under the package's ``__pycach
 folders is deleted and the new digest stored, so the kernels compile again from the
 current sources. An unchanged tree keeps its cache. A read-only tree (an installed
 package whose folders the user cannot write; numba then caches elsewhere) is left alone.
+
+Not covered: a cache numba keeps elsewhere (``NUMBA_CACHE_DIR``, or its per-user folder
+for a read-only tree), and a process that imported the old sources and compiles a new
+specialisation after another process stamped the new ones (it saves old code under the
+new stamp; a service left running across an update). Keeping the digest in the cache
+folder's name (numba's ``CACHE_DIR``) would cover both.
 """
 
 from __future__ import annotations
 
 import hashlib
 import os
+import warnings
 from pathlib import Path
 
 STAMP = "numba_sources.sha256"
@@ -36,7 +43,9 @@ def source_digest(root: Path) -> str:
 def drop_stale(root: Path) -> bool:
     """Delete numba's cache files under root when its sources differ from the stored
     digest; True when it did. Concurrent processes may both delete: a deleted file only
-    means one more compilation."""
+    means one more compilation. A file it cannot delete, or a stamp it cannot write (a
+    full disk, a folder of another user), leaves the stamp as it was, so the next process
+    tries again; the import itself never fails on it."""
     stamp = root / "__pycache__" / STAMP
     digest = source_digest(root)
     try:
@@ -46,14 +55,18 @@ def drop_stale(root: Path) -> bool:
         pass
     if not os.access(root, os.W_OK):
         return False
-    for pattern in ("*.nbi", "*.nbc"):
-        for f in root.rglob(f"__pycache__/{pattern}"):
-            try:
-                f.unlink()
-            except FileNotFoundError:
-                pass
-    stamp.parent.mkdir(exist_ok=True)
     tmp = stamp.with_suffix(f".{os.getpid()}.tmp")
-    tmp.write_text(digest)
-    os.replace(tmp, stamp)
+    try:
+        for pattern in ("*.nbi", "*.nbc"):
+            for f in root.rglob(f"__pycache__/{pattern}"):
+                f.unlink(missing_ok=True)
+        stamp.parent.mkdir(exist_ok=True)
+        tmp.write_text(digest)
+        os.replace(tmp, stamp)
+    except OSError as e:
+        tmp.unlink(missing_ok=True)
+        warnings.warn(f"{root}: numba's cache of the changed sources could not be dropped "
+                      f"({e}); kernels may run code compiled from the old sources",
+                      RuntimeWarning, stacklevel=2)
+        return False
     return True

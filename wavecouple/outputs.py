@@ -427,7 +427,8 @@ class Summary:
             except OSError as e:
                 full = e.errno in (errno.ENOSPC, errno.EDQUOT)
                 if full and not force:
-                    return      # the last copy stays; the run's own files name the disk
+                    self._last = now   # the last copy stays; the run's files name the disk
+                    return
                 if not full:
                     if e.filename is None:      # a write's error names no file
                         raise OSError(e.errno, e.strerror or str(e), str(self.path)) from e

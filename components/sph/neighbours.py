@@ -101,9 +101,9 @@ def cell_sort(n, x, z, x0, z0, inv_cs, ncx, ncz, cell, counts, cell_start, order
             cell[i] = k
             counts[c, k] += 1
     # the exclusive prefix over (cell, chunk), in NCHUNK blocks of cells: block totals in
-    # parallel, their prefix, then each block's own prefix from its offset in parallel.
-    # A block's total reads every chunk's counts: the write to block between the loops
-    # keeps numba from fusing the two prange(NCHUNK) loops into one
+    # parallel, their prefix, then each block's own prefix from its offset in parallel
+    # (a block's total reads every chunk's counts; tests/components/sph/
+    # test_kernel_neighbours.py checks the sort against a stable argsort)
     block[0] = 0
     for q in prange(nch):
         block[q + 1] = _block_total(counts, q * ncell // nch, (q + 1) * ncell // nch)
@@ -243,10 +243,11 @@ class NeighbourSearch:
         self.cs = SUPPORT * self.h
         self.rc2 = self.cs * self.cs
         self.version = 0
-        # whether build fills wij and fij (the scheme clears it when no unit reads them),
-        # and whether the last build did
+        # whether build fills wij and fij (the first scheme on this search clears it when
+        # none of its units reads them), whether the last build did, and the schemes on it
         self.symbols = True
         self.has_symbols = False
+        self.schemes = 0
         self._alloc_particles(capacity)
         self.nnz_cap = max(capacity * pairs_per_particle, 16)  # sized at the first build
         self.nbr_j = np.zeros(self.nnz_cap, dtype=np.int32)

@@ -144,9 +144,12 @@ class Scheme:
             unit, extra = FUSIONS[names]
             self.stages["forces"] = [unit]
             self.params.update(extra(self.params))
-        # the pair symbols wij, fij are filled only when a unit reads them
+        # the pair symbols wij, fij are filled only when a unit of a scheme on this search
+        # reads them (a second scheme on it, e.g. an unfused reference, can only add them)
         self.symbols = any(u.phase == "pair" and u.symbols for u in self.units())
-        search.symbols = self.symbols
+        search.symbols = self.symbols if search.schemes == 0 else \
+            search.symbols or self.symbols
+        search.schemes += 1
         self.integrated = list(CORE_INTEGRATED)
         for u in self.units():
             for name, value in u.fields:

@@ -39,8 +39,10 @@ Phases and kernel signatures (positional, in this order)
         gather form: each particle ``i`` sums over its neighbours
         ``j = nbr_j[k]`` for ``k in range(nbr_start[i], nbr_start[i+1])`` and writes only
         its own entry ``[i]`` (no atomics, safe under ``prange``). The pair quantities
-        are computed once per step by ``neighbours.build_pairs`` (PySPH's precomputed
-        symbols): ``wij[k] = W(r_ij)`` and ``fij[k]`` such that
+        are computed once per step by ``NeighbourSearch.build`` (PySPH's precomputed
+        symbols), when a unit of the scheme reads them (``Unit.symbols``; a unit that does
+        not evaluates them in place with ``kernel.pair_t``): ``wij[k] = W(r_ij)`` and
+        ``fij[k]`` such that
         ``grad_i W_ij = fij[k] * (x_i - x_j, z_i - z_j)``; ``fij <= 0``. The list holds
         every particle kind (fluid, wall, buffer) within the support ``2h``, never ``i``
         itself; units skip kinds they do not act on (read ``kind``).

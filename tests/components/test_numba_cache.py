@@ -70,3 +70,27 @@ def test_a_kernel_inlining_another_files_function_follows_its_change(tmp_path):
     assert list(pkg.rglob("__pycache__/*.nbi"))  # cached
     (pkg / "dep.py").write_text((pkg / "dep.py").read_text().replace("1.0", "2.0"))
     assert value() == "2.0"
+
+
+def test_a_stamp_that_cannot_be_written_warns_and_keeps_the_old_one(tmp_path, monkeypatch):
+    """A full disk (or a folder of another user) while dropping: the import goes on with a
+    warning, no temporary file is left and the old stamp stays, so the next process tries
+    again."""
+    import errno
+    import os
+
+    import pytest
+
+    pkg, cached, _ = _tree(tmp_path)
+    assert drop_stale(pkg)
+    old = (pkg / "__pycache__" / STAMP).read_text()
+    (pkg / "a.py").write_text("X = 2\n")
+
+    def full(src, dst):
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    monkeypatch.setattr(os, "replace", full)
+    with pytest.warns(RuntimeWarning, match="could not be dropped"):
+        assert not drop_stale(pkg)
+    assert (pkg / "__pycache__" / STAMP).read_text() == old
+    assert not list((pkg / "__pycache__").glob("*.tmp"))

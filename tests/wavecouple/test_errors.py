@@ -192,7 +192,8 @@ def test_full_disk_in_the_netcdf_fields_is_one_line(tmp_path: Path) -> None:
         assert (out / "gauges.csv").read_bytes().endswith(b"\n")
 
 
-def test_the_end_of_a_run_on_a_full_disk_is_written_in_place(tmp_path: Path) -> None:
+def test_the_end_of_a_run_on_a_full_disk_is_written_in_place(tmp_path: Path,
+                                                              monkeypatch) -> None:
     """A run's end on a full disk, a second or more after summary.json was last written
     (a slow finish; seen on a fresh clone on a loaded host): the end's fields are set
     without the periodic write, whose ENOSPC escaped the run as exit 2 with no file named,
@@ -221,11 +222,13 @@ def test_the_end_of_a_run_on_a_full_disk_is_written_in_place(tmp_path: Path) -> 
         book.summary._last -= 10.0
         book.summary.update(sim_time_s=1.0)
         assert json.loads((disk / "summary.json").read_text()) == s
-        # another error of a periodic rewrite names the file
-        book.summary._last -= 10.0
-        (disk / "summary.json").unlink()
-        (disk / "summary.json").mkdir()
-        with pytest.raises(OSError) as e:
-            book.summary.update(sim_time_s=2.0)
-        assert e.value.errno != errno.ENOSPC and str(disk / "summary.json") in str(e.value)
-    assert outputs.Summary.COMPACT[0] == "status"
+    # another error of a periodic rewrite, naming no file (a write's error), names it
+
+    def failing(path, text):
+        raise OSError(errno.EIO, "Input/output error")
+
+    monkeypatch.setattr(outputs, "_atomic_write", failing)
+    book.summary._last -= 10.0
+    with pytest.raises(OSError) as e:
+        book.summary.update(sim_time_s=2.0)
+    assert e.value.errno == errno.EIO and e.value.filename == str(book.path)

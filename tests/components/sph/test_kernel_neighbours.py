@@ -110,3 +110,30 @@ def test_neighbours_beyond_the_candidate_mask():
     x = rng.random(400) * 0.5
     z = rng.random(400) * 0.5
     check_against_brute(x, z, 0.2)
+
+
+@pytest.mark.parametrize("n", [0, 1, 7, 9, 1000])
+@pytest.mark.parametrize("ncx, ncz", [(1, 1), (2, 1), (3, 2), (3, 3), (40, 30)])
+def test_cell_sort_is_a_stable_sort_by_cell(n, ncx, ncz):
+    """The counting sort (its prefix in NCHUNK blocks of cells, in parallel) against a
+    stable argsort of the cell indices, with fewer cells than chunks and no particle too."""
+    import numba
+
+    from components.sph.neighbours import NCHUNK, cell_sort
+
+    rng = np.random.default_rng(n + 7 * ncx + ncz)
+    x = rng.uniform(0.0, ncx, n)
+    z = rng.uniform(0.0, ncz, n)
+    cell = np.zeros(n, dtype=np.int32)
+    counts = np.zeros((NCHUNK, ncx * ncz), dtype=np.int32)
+    cell_start = np.zeros(ncx * ncz + 1, dtype=np.int64)
+    order = np.zeros(n, dtype=np.int64)
+    block = np.zeros(NCHUNK + 1, dtype=np.int64)
+    want_cell = np.minimum(x.astype(int), ncx - 1) + ncx * np.minimum(z.astype(int), ncz - 1)
+    for threads in sorted({1, numba.get_num_threads()}):     # ends on the worker's own
+        numba.set_num_threads(threads)
+        cell_sort(n, x, z, 0.0, 0.0, 1.0, ncx, ncz, cell, counts, cell_start, order, block)
+        assert np.array_equal(cell, want_cell)
+        assert np.array_equal(order, np.argsort(want_cell, kind="stable"))
+        assert np.array_equal(cell_start, np.r_[0, np.cumsum(np.bincount(
+            want_cell, minlength=ncx * ncz))])

@@ -128,8 +128,9 @@ def test_tank_keeps_its_water_over_periods(motion):
     below), at every period end and on the mean over every period. The ledger acts in whole
     particles, 0.7 particle behind the imposed flux, so a period end reads 0 or +-1
     particle (a particle's mass is rho dr^2 with rho up to ~1.01 rho0 here, hence the 1.1)
-    and which one depends on round-off: on one machine horizontal read 0, 0, +1.01, 0, on
-    another 0, 0, +1.006, +1.005 (period means 0.51, 0.19, -0.15, 0.93). A bound under one
+    and which one depends on round-off: over 4 periods horizontal read 0, 0, +1.01, 0 on
+    one machine and 0, 0, +1.006, +1.005 on another (period means 0.51, 0.19, -0.15,
+    0.93); the first 3 read 0, 0, +1.006 here. A bound under one
     particle would be a coin toss; the ledger's guarantee is one particle, and without it
     the tank drifts past that (test below)."""
     ends, means = _tank_mass("ledger", motion, 3)
