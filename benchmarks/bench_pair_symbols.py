@@ -2,9 +2,9 @@
 """The pair symbols W, grad W evaluated in place against stored, in one process.
 
 The fused force loop (components/sph/fused.py) evaluates fij from each pair's separation,
-and the pair fill writes only the neighbour index. Its stored-symbol variant, the loop as
-it was, is built here from the same source with the one line that evaluates fij replaced
-by a read of the stored array, and run on pairs filled with the symbols. Both pair fill +
+and the pair fill writes only the neighbour index. Its stored-symbol variant is built here
+from the same source with the one line that evaluates fij replaced by a read of the
+stored array, and run on pairs filled with the symbols. Both pair fill +
 force loop variants alternate on the same pairs, ``--rounds`` rounds of 5 calls each at 1
 and 2 threads (the order alternating), so host drift reaches both alike; printed: the
 new / stored time ratio per thread count (median and quartiles) and whether the forces
