@@ -8,8 +8,10 @@ and the side walls lie half-way between fluid and wall rows.
 
 * fluid particles: lattice nodes inside a ``[[sph.fluid]]`` box, in the fluid region and at
   least 0.45 dr from every wall segment; hydrostatic initial density below the box top;
-* dummy wall particles: lattice nodes in the solid within ``layers * dr`` of a wall
-  segment, ``layers = ceil(2 h / dr)`` (the kernel support).
+* dummy wall particles: nodes in the solid within ``layers * dr`` of a wall segment,
+  ``layers = ceil(2 h / dr)`` (the kernel support): the lattice's, or under the bed and in
+  the side walls the lattice's columns each moved up to put the bed on a particle face at
+  the column's centre (``sph.bed_layout``, :func:`wall_particles`).
 
 Checks reject an overhanging/self-intersecting bed, self-intersecting obstacles and
 geometry too small for dr (an obstacle thinner than 2 dr, a domain narrower than 10 dr).
@@ -279,52 +281,74 @@ def classify(px, pz, bed_x, bed_z, x0, x1, left, right, z1, poly, poly_start, se
 
 
 @njit(cache=True)
-def bed_wall_top(px, bed_x, bed_z, x0, z_ref, dr):
-    """The top dummy particle of the bed in the lattice column nearest px: the highest
-    lattice node below the bed polyline there. On a sloping bed the dummy particles are a
+def bed_wall_top(px, bed_x, bed_z, x0, z_ref, dr, columns):
+    """The top dummy particle of the bed in the lattice column of px. ``columns``
+    (``bed_layout = "columns"``): dr / 2 below the bed at the column's centre. Else the
+    highest lattice node below the bed there: on a sloping bed the dummy particles are a
     staircase whose top lies 0 to 1 dr below the polyline; on a flat bed on the lattice,
     dr / 2 below it."""
     col = math.floor((px - x0) / dr)
     zc = np.interp(x0 + (col + 0.5) * dr, bed_x, bed_z)
+    if columns:
+        return zc - 0.5 * dr
     return z_ref + (math.ceil((zc - z_ref) / dr - 0.5) - 0.5) * dr
 
 
 @njit(cache=True)
-def _below_bed_face(px, pz, bed_x, bed_z, x0, z_ref, dr):
+def _below_bed_face(px, pz, bed_x, bed_z, x0, z_ref, dr, columns):
     """pz lies below the face of the bed's dummy particles in px's lattice column."""
-    return pz < bed_wall_top(px, bed_x, bed_z, x0, z_ref, dr) + 0.5 * dr
+    return pz < bed_wall_top(px, bed_x, bed_z, x0, z_ref, dr, columns) + 0.5 * dr
+
+
+@njit(cache=True, inline="always")
+def _escaped(xi, zi, bed_x, bed_z, x0, x1, left, right, z1, poly, poly_start, margin, z_ref,
+             dr, columns):
+    """The points ``margin`` above, left and right of (xi, zi) all lie in the solid; in the
+    bed, below the face of the dummy particles' cells (see :func:`count_escaped`)."""
+    if not (is_solid(xi, zi + margin, bed_x, bed_z, x0, x1, left, right, z1, poly,
+                     poly_start) and
+            is_solid(xi + margin, zi, bed_x, bed_z, x0, x1, left, right, z1, poly,
+                     poly_start) and
+            is_solid(xi - margin, zi, bed_x, bed_z, x0, x1, left, right, z1, poly,
+                     poly_start)):
+        return False
+    # the bed: the square of half-side margin around the particle inside every column it
+    # overlaps (x - margin, x, x + margin: at most two when margin <= dr / 2), its top
+    # edge below each column's face
+    zt = zi + margin
+    return not (zi < np.interp(xi, bed_x, bed_z) and x0 <= xi <= x1 and not (
+        _below_bed_face(xi, zt, bed_x, bed_z, x0, z_ref, dr, columns) and
+        _below_bed_face(xi + margin, zt, bed_x, bed_z, x0, z_ref, dr, columns) and
+        _below_bed_face(xi - margin, zt, bed_x, bed_z, x0, z_ref, dr, columns)))
 
 
 @njit(cache=True, parallel=True, nogil=True)
 def count_escaped(n, kind, x, z, bed_x, bed_z, x0, x1, left, right, z1, poly, poly_start,
-                  margin, z_ref, dr):
+                  margin, z_ref, dr, columns):
     """Fluid particles inside the solid by more than ``margin`` (penetrated a wall): the
     points ``margin`` above, left and right of the particle all lie in it. In the bed the
-    solid is the staircase of its dummy particles' cells (each column's top node + dr/2,
-    :func:`bed_wall_top`), which on a slope is not the polyline: a particle resting on a
-    step a dr below the polyline, or in a step's corner against its riser (below the next
-    column's face, beside it), is not inside the wall."""
+    solid is the cells of its dummy particles (each column's top node + dr/2,
+    :func:`bed_wall_top`), which on a slope is not the polyline: with the lattice layout a
+    particle resting on a step a dr below the polyline, or in a step's corner against its
+    riser (below the next column's face, beside it), is not inside the wall; with the
+    columns layout the faces lie up to dr / (2 s) off a 1:s slope."""
     c = 0
     for i in prange(n):
-        if kind[i] != 0:
-            continue
-        if (is_solid(x[i], z[i] + margin, bed_x, bed_z, x0, x1, left, right, z1, poly,
-                     poly_start) and
-                is_solid(x[i] + margin, z[i], bed_x, bed_z, x0, x1, left, right, z1, poly,
-                         poly_start) and
-                is_solid(x[i] - margin, z[i], bed_x, bed_z, x0, x1, left, right, z1, poly,
-                         poly_start)):
-            # the staircase: the square of half-side margin around the particle inside
-            # every column it overlaps (x - margin, x, x + margin: at most two when
-            # margin <= dr / 2), its top edge below each column's face
-            zt = z[i] + margin
-            if (z[i] < np.interp(x[i], bed_x, bed_z) and x0 <= x[i] <= x1 and not (
-                    _below_bed_face(x[i], zt, bed_x, bed_z, x0, z_ref, dr) and
-                    _below_bed_face(x[i] + margin, zt, bed_x, bed_z, x0, z_ref, dr) and
-                    _below_bed_face(x[i] - margin, zt, bed_x, bed_z, x0, z_ref, dr))):
-                continue
+        if kind[i] == 0 and _escaped(x[i], z[i], bed_x, bed_z, x0, x1, left, right, z1,
+                                     poly, poly_start, margin, z_ref, dr, columns):
             c += 1
     return c
+
+
+@njit(cache=True, nogil=True)
+def first_escaped(n, kind, x, z, bed_x, bed_z, x0, x1, left, right, z1, poly, poly_start,
+                  margin, z_ref, dr, columns):
+    """The row of the first particle :func:`count_escaped` counts (-1: none)."""
+    for i in range(n):
+        if kind[i] == 0 and _escaped(x[i], z[i], bed_x, bed_z, x0, x1, left, right, z1,
+                                     poly, poly_start, margin, z_ref, dr, columns):
+            return i
+    return -1
 
 
 def classify_points(g: Geometry, px: np.ndarray, pz: np.ndarray):
@@ -374,17 +398,59 @@ def fluid_particles(g: Geometry, p) -> tuple[np.ndarray, np.ndarray, np.ndarray]
     return x[first], z[first], t[first]
 
 
+def column_shift(g: Geometry, x: np.ndarray, dr: float) -> np.ndarray:
+    """How far the ``bed_layout = "columns"`` layout moves the lattice column of each x
+    (a column centre) up: the bed at the column's centre minus the nearest row face of the
+    lattice there, in [-dr/2, dr/2); 0 on a flat bed at the lowest bed point."""
+    zc = np.interp(x, g.bed_x, g.bed_z) - g.z_ref
+    return zc - dr * np.floor(zc / dr + 0.5)
+
+
 def wall_particles(g: Geometry, p, layers: int) -> tuple[np.ndarray, np.ndarray]:
-    """Dummy wall particles: solid lattice nodes within ``layers * dr`` of a wall segment."""
+    """Dummy wall particles: solid nodes within ``layers * dr`` of a wall segment.
+
+    ``p.bed_layout = "lattice"``: nodes of the lattice. ``"columns"``: the bed and the side
+    walls take the nodes of each lattice column moved up by :func:`column_shift`, so that
+    the bed lies on the top face of the column's dummy particles at its centre: on a slope
+    of 1:s the faces step by dr / s from column to column instead of a dr every s columns.
+    The obstacles keep the lattice's nodes (those below the bed are the bed's)."""
     L = layers * p.dr
     V = g.vertices
-    x, z = lattice(g, p.dr, V[:, 0].min() - L, V[:, 1].min() - L, V[:, 0].max() + L,
-                   V[:, 1].max() + L)
+    box = (V[:, 0].min() - L, V[:, 1].min() - L - p.dr, V[:, 0].max() + L,
+           V[:, 1].max() + L + p.dr)
+    x, z = lattice(g, p.dr, *box)
+    if p.bed_layout == "columns":
+        z = z + column_shift(g, x, p.dr)
     solid, dist = classify_points(g, x, z)
-    keep = solid & (dist <= L)
+    keep = solid & (dist <= L) & (z >= box[1] + p.dr) & (z <= box[3] - p.dr)
+    if p.bed_layout == "columns" and g.poly_start.size > 1:
+        # the moved nodes inside an obstacle give way to the obstacle's lattice nodes
+        keep &= ~in_obstacles(g, x, z)
+        xo, zo = lattice(g, p.dr, *box)
+        solid, dist = classify_points(g, xo, zo)
+        ko = in_obstacles(g, xo, zo) & (dist <= L) & (zo >= np.interp(xo, g.bed_x, g.bed_z))
+        x, z = np.concatenate([x[keep], xo[ko]]), np.concatenate([z[keep], zo[ko]])
+        keep = np.ones(x.size, dtype=np.bool_)
     if p.left == "periodic":
         keep &= (x >= g.x0) & (x < g.x1)
     return x[keep], z[keep]
+
+
+@njit(cache=True)
+def _in_obstacles(px, pz, poly, poly_start, out):
+    for i in range(px.size):
+        for k in range(poly_start.size - 1):
+            if _in_poly(px[i], pz[i], poly, poly_start[k], poly_start[k + 1]):
+                out[i] = True
+                break
+
+
+def in_obstacles(g: Geometry, px: np.ndarray, pz: np.ndarray) -> np.ndarray:
+    """Whether each point lies inside an obstacle polygon."""
+    out = np.zeros(px.size, dtype=np.bool_)
+    _in_obstacles(np.ascontiguousarray(px), np.ascontiguousarray(pz), g.poly, g.poly_start,
+                  out)
+    return out
 
 
 @njit(cache=True)

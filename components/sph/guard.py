@@ -14,7 +14,7 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from .geometry import count_escaped
+from .geometry import count_escaped, first_escaped
 
 CAUSES = {
     "nan": "the time step is too large for the forces (check sph.cfl, sph.c0) or two "
@@ -56,6 +56,8 @@ class Guard:
         self.p = p
         self.g = geometry
         self.tol = p.density_tolerance
+        # where the bed's dummy particles have their faces (geometry.bed_wall_top)
+        self.columns = p.walls == "dummy" and p.bed_layout == "columns"
         self.dt_floor = p.dt_min_ratio * dt_rest
         self.every = every
         self.state = {"ok": True, "cause": None, "message": "", "rho_min_ratio": 1.0,
@@ -89,10 +91,14 @@ class Guard:
 
     def check_escape(self, store, t: float, step: int) -> None:
         g = self.g
-        c = count_escaped(store.n_owned, store.kind, store["x"], store["z"], g.bed_x,
-                          g.bed_z, g.x0, g.x1, g.left_wall, g.right_wall, g.z1, g.poly,
-                          g.poly_start, 0.5 * self.p.dr, g.z_ref, self.p.dr)
+        args = (store.n_owned, store.kind, store["x"], store["z"], g.bed_x, g.bed_z, g.x0,
+                g.x1, g.left_wall, g.right_wall, g.z1, g.poly, g.poly_start,
+                0.5 * self.p.dr, g.z_ref, self.p.dr, self.columns)
+        c = count_escaped(*args)
         self.state["escaped"] = int(c)
         if c:
-            self._fail("escape", f"{c} fluid particles more than dr/2 inside a wall", t,
-                       step, store.n_owned)
+            i = first_escaped(*args)
+            x, z, u, w = (float(store[k][i]) for k in ("x", "z", "u", "w"))
+            self._fail("escape", f"{c} fluid particles more than dr/2 inside a wall (the "
+                       f"first: id {int(store.ids[i])} at x = {x:.6g} m, z = {z:.6g} m, "
+                       f"moving u = {u:.3g}, w = {w:.3g} m/s)", t, step, store.n_owned)

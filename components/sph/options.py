@@ -154,6 +154,14 @@ class ModelOptions(Options):
         0.75, "reach of the wall contact force (0: off, else above 0.5): holds films the "
         "mirrored wall pressure lets through", "dr", needs=DUMMY, param="contact_range",
         ge=0, le=0.8)
+    # the lattice is the layout of the fluid and the obstacles; on a slope its nodes step
+    # by a dr every cot(beta) dr, a 1-dr riser in front of a film one or two particles
+    # thick (docs/results/sph.md, "Solitary-wave run-up")
+    bed_layout: Literal["columns", "lattice"] = option(
+        "columns", "dummy particles under the bed: 'columns' of the lattice shifted so the "
+        "bed lies on their top face at each column's centre (a smooth slope); 'lattice': "
+        "the lattice nodes, a staircase on a slope (the same on a flat bed at the lowest "
+        "bed point)", needs=DUMMY)
     # segments of length dr within 2h: about 8 h/dr, plus 4 at a corner
     usaw_max_segments: int = option(
         32, "K, most wall segments one particle may see within 2h (overflow is counted in "
@@ -200,11 +208,12 @@ class SPHOptions(ModelOptions, OpenBoundaryOptions, ParallelOptions, GuardOption
     def model_params(self) -> dict[str, float]:
         """The keys of the selected plug-in models as {model parameter: value}."""
         return {meta(type(self), k)["param"]: getattr(self, k) for k in self.model_keys()
-                if self.reads(k)}
+                if self.reads(k) and "param" in meta(type(self), k)}
 
 
 def plugin_defaults(needs: tuple[str, str]) -> dict[str, float]:
     """{model parameter: default} of the keys of one plug-in model (its tables' fallback
     when a parameter table comes without them, as in the unit tests)."""
     return {meta(SPHOptions, k)["param"]: float(SPHOptions.default(k))
-            for k, n in SPHOptions.model_keys().items() if n == needs}
+            for k, n in SPHOptions.model_keys().items()
+            if n == needs and "param" in meta(SPHOptions, k)}

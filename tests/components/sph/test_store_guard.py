@@ -103,6 +103,8 @@ def test_guard_detects_wall_penetration():
     with pytest.raises(SPHInstabilityError) as e:
         s.guard.check_escape(s.store, s.t, 10)
     assert e.value.cause == "escape"
+    x = s.store["x"][i]
+    assert f"the first: id {s.store.ids[i]} at x = {x:.6g} m, z = -0.1 m" in str(e.value)
 
 
 def test_guard_stops_on_dt_collapse():
@@ -137,32 +139,66 @@ def test_threads_bit_identical():
         assert np.array_equal(a, b)
 
 
-def _slope_solver() -> Solver:
-    """Still water on a 1:20 bed: the dummy particles below it are a lattice staircase."""
+def _slope_solver(layout: str = "lattice") -> Solver:
+    """Still water on a 1:20 bed; with ``layout`` "lattice" the dummy particles below it
+    are a lattice staircase."""
     scene = {"scene": {"g": 9.81}, "bathymetry": {"points": [[0.0, -0.2], [2.0, -0.1]]},
              "sph": {"x0": 0.0, "x1": 2.0, "dr": 0.01, "z1": 0.05, "c0": 10.0,
-                     "fluid": [{"box": [0.0, -0.2, 2.0, 0.0]}]}}
+                     "bed_layout": layout, "fluid": [{"box": [0.0, -0.2, 2.0, 0.0]}]}}
     return Solver(params_from_scene(scene))
 
 
-def test_the_bed_staircase_is_where_the_dummy_particles_are():
+@pytest.mark.parametrize("layout", ["lattice", "columns"])
+def test_the_bed_faces_are_where_the_dummy_particles_are(layout):
+    """Each column's top dummy particle is where ``bed_wall_top`` says: 0-1 dr below the
+    polyline on the lattice (a staircase), dr / 2 below it at the column's centre in the
+    columns layout, whose columns are whole lattice columns of spacing dr."""
     from components.sph.geometry import bed_wall_top
 
-    s = _slope_solver()
+    s = _slope_solver(layout)
     g, dr = s.geometry, s.p.dr
     n = s.store.n
     x, z, kind = s.store["x"][:n], s.store["z"][:n], s.store.kind[:n]
     below = (kind == WALL) & (z < np.interp(x, g.bed_x, g.bed_z)) & (x > 0) & (x < 2)
     offsets = []
     for xc in np.unique(np.round(x[below], 9)):
-        top = z[below & (np.abs(x - xc) < 1e-9)].max()
-        assert bed_wall_top(xc, g.bed_x, g.bed_z, g.x0, g.z_ref, dr) == pytest.approx(top)
+        col = np.sort(z[below & (np.abs(x - xc) < 1e-9)])
+        top = col[-1]
+        assert np.allclose(np.diff(col), dr)
+        assert bed_wall_top(xc, g.bed_x, g.bed_z, g.x0, g.z_ref, dr,
+                            layout == "columns") == pytest.approx(top)
         offsets.append((np.interp(xc, g.bed_x, g.bed_z) - top) / dr)
-    assert min(offsets) >= 0 and max(offsets) < 1 and max(offsets) > 0.9
+    if layout == "lattice":
+        assert min(offsets) >= 0 and max(offsets) < 1 and max(offsets) > 0.9
+    else:
+        assert np.allclose(offsets, 0.5)
+
+
+def test_a_particle_resting_on_a_sloping_bed_in_the_columns_layout():
+    """In the columns layout a particle 0.45 dr above its column's top dummy particle
+    (0.05 dr above the bed's face there) is not inside the wall, one 0.1 dr below that
+    particle is, at every column of the slope."""
+    from components.sph.geometry import bed_wall_top
+
+    s = _slope_solver("columns")
+    g, dr = s.geometry, s.p.dr
+    i = int(np.nonzero(s.store.kind[: s.store.n] == FLUID)[0][0])
+    for c in g.x0 + (np.arange(20, 180, 7) + 0.5) * dr:
+        top = bed_wall_top(c, g.bed_x, g.bed_z, g.x0, g.z_ref, dr, True)
+        s.store["x"][i] = c
+        s.store["z"][i] = top + 0.45 * dr
+        s.guard.check_escape(s.store, s.t, 10)
+        assert s.guard.state["escaped"] == 0
+        s.store["z"][i] = top - 0.1 * dr
+        with pytest.raises(SPHInstabilityError) as e:
+            s.guard.check_escape(s.store, s.t, 10)
+        assert e.value.cause == "escape"
+        s.guard.state.update(ok=True, escaped=0)
 
 
 def test_a_particle_resting_on_a_bed_step_below_the_polyline_is_not_inside_the_wall():
-    """On a slope the top dummy particle of a column lies up to a dr below the bed polyline
+    """With the lattice layout the top dummy particle of a column on a slope lies up to a
+    dr below the bed polyline
     (the run-up scene stopped on particles resting there: docs/results/sph.md); the guard
     measures depth in the bed from the dummy particles' face, so a particle 0.45 dr above
     that column's top node, 0.5 dr below the polyline, is not flagged, and one below the
@@ -172,7 +208,8 @@ def test_a_particle_resting_on_a_bed_step_below_the_polyline_is_not_inside_the_w
     s = _slope_solver()
     g, dr = s.geometry, s.p.dr
     cols = g.x0 + (np.arange(20, 180) + 0.5) * dr
-    tops = np.array([bed_wall_top(c, g.bed_x, g.bed_z, g.x0, g.z_ref, dr) for c in cols])
+    tops = np.array([bed_wall_top(c, g.bed_x, g.bed_z, g.x0, g.z_ref, dr, False)
+                     for c in cols])
     k = int(np.argmax(np.interp(cols, g.bed_x, g.bed_z) - tops))    # the deepest step
     depth = (np.interp(cols[k], g.bed_x, g.bed_z) - tops[k]) / dr
     assert depth > 0.9
@@ -199,11 +236,13 @@ def test_a_particle_against_a_bed_steps_riser_is_not_inside_the_wall():
     s = _slope_solver()
     g, dr = s.geometry, s.p.dr
     edges = g.x0 + np.arange(20, 180) * dr               # column boundaries
-    step = np.array([bed_wall_top(e + 0.5 * dr, g.bed_x, g.bed_z, g.x0, g.z_ref, dr)
-                     - bed_wall_top(e - 0.5 * dr, g.bed_x, g.bed_z, g.x0, g.z_ref, dr)
+    step = np.array([bed_wall_top(e + 0.5 * dr, g.bed_x, g.bed_z, g.x0, g.z_ref, dr, False)
+                     - bed_wall_top(e - 0.5 * dr, g.bed_x, g.bed_z, g.x0, g.z_ref, dr,
+                                    False)
                      for e in edges])
     k = int(np.nonzero(np.isclose(step, dr))[0][0])      # a riser of one dr
-    top_next = bed_wall_top(edges[k] + 0.5 * dr, g.bed_x, g.bed_z, g.x0, g.z_ref, dr)
+    top_next = bed_wall_top(edges[k] + 0.5 * dr, g.bed_x, g.bed_z, g.x0, g.z_ref, dr,
+                            False)
     i = int(np.nonzero(s.store.kind[: s.store.n] == FLUID)[0][0])
     s.store["x"][i] = edges[k] + 0.01 * dr
     s.store["z"][i] = top_next - 0.9 * dr
