@@ -108,11 +108,11 @@ class BoussinesqService(WaveModelService):
     def setup(self, scene: dict) -> GridInfo:
         if self._phase == "finalized":
             raise RuntimeError("setup called after finalize (state: finalized)")
-        jit = compile_kernels()
-        t0 = time.perf_counter()
         too_large = setup_problems(scene, self.options_model)   # before the grid exists
         if too_large:
             raise SceneError(too_large)
+        jit = compile_kernels()
+        t0 = time.perf_counter()
         settings = read_settings(scene, self.options_model)
         self._sim = build(settings)
         self._setup_s = time.perf_counter() - t0
