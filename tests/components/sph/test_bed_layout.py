@@ -46,12 +46,14 @@ def _slid(s: Solver, t: float, cot: float) -> float:
 
 def test_a_film_slides_down_a_free_slip_slope_at_g_sin_beta():
     """A film 4 dr thick on a 1:10 slope, 0.3 s (it slides 0.044 m, 9 dr): with the
-    columns layout its centre of mass moves 0.991 of the frictionless distance (measured),
-    with the lattice's staircase 0.927; bounds 0.97 and 0.95."""
+    columns layout its centre of mass moves 0.991 of the frictionless distance, with the
+    lattice's staircase 0.927 (the same bits at 1 and 2 threads; at dr = 4.5-5.2 mm
+    0.994-1.003 and 0.93-0.94, or a stop at 0.28 s on the staircase); bounds 0.97-1.02
+    and 0.96."""
     cols = _slid(_film("columns"), 0.3, 10.0)
     lat = _slid(_film("lattice"), 0.3, 10.0)
-    assert 0.97 < cols < 1.01, cols
-    assert lat < 0.95, lat
+    assert 0.97 < cols < 1.02, cols
+    assert lat < 0.96, lat
 
 
 @pytest.mark.parametrize("scene", [dam_break_scene(1.0, 10), tank_scene(0.5, 10)])

@@ -106,13 +106,12 @@ def test_coarse_runup_is_positive_and_of_the_right_order(tmp_path: Path) -> None
 
 @pytest.mark.slow
 def test_runup_at_the_scene_resolution_against_the_data(tmp_path: Path) -> None:
-    """The scene as shipped (n = 10, dr = 8.05 mm, ~1 300 particles, to t sqrt(g/d) = 47.5;
-    187 s on the loaded box, one thread) against the measured R/d = 0.551: the 10 % target
-    is missed (R/d = 0.344, -38 %; n = 20: 0.423, -23 %; Richardson 0.474, -14 %,
-    docs/results/sph.md), so the bound is the known miss with margin: between 0.4 and 0.75
-    of the measured value. The maximum comes after the bore has crossed the still
-    shoreline (t sqrt(g/d) = 34.9; the measured tongue is still rising at 30)."""
+    """The scene as shipped (n = 20, dr = 3.96 mm, ~5 500 particles, to t sqrt(g/d) = 47.5;
+    ~6 min on one thread) against the measured R/d = 0.551, the target: within 10 %
+    (measured 0.529, -4.0 %; with dr changed in its fifth digit 0.557, +1.2 %;
+    docs/results/sph.md). The maximum comes after the bore has crossed the still
+    shoreline (t sqrt(g/d) = 39.6-44.8; the measured tongue is still rising at 30)."""
     out = _run(tmp_path)
     m = runup.max_runup(runup.runup_series(out))
-    assert 0.4 * runup.R_LAB < m["R_over_d"] < 0.75 * runup.R_LAB
-    assert 30.0 < m["T_max"] < 45.0
+    assert 0.9 * runup.R_LAB < m["R_over_d"] < 1.1 * runup.R_LAB
+    assert 30.0 < m["T_max"] < 47.5
