@@ -2,9 +2,10 @@
 
 The fluid region is {x0 < x < x1 (where an end is a wall), z > z_b(x)} minus the
 obstacle polygons; z_b is the piecewise-linear bed of [bathymetry]; vertical side walls rise
-from the bed to ``sph.z1``. All particles sit on one lattice of pitch dr with nodes at
+from the bed to ``sph.z1``. The particles start on one lattice of pitch dr with nodes at
 x0 + (i + 1/2) dr and z_ref + (j + 1/2) dr, z_ref the lowest bed point, so a flat bed
-and the side walls lie half-way between fluid and wall rows.
+and the side walls lie half-way between fluid and wall rows (the bed's wall particles on a
+slope: see below).
 
 * fluid particles: lattice nodes inside a ``[[sph.fluid]]`` box, in the fluid region and at
   least 0.45 dr from every wall segment; hydrostatic initial density below the box top;
