@@ -414,22 +414,27 @@ def wall_particles(g: Geometry, p, layers: int) -> tuple[np.ndarray, np.ndarray]
     walls take the nodes of each lattice column moved up by :func:`column_shift`, so that
     the bed lies on the top face of the column's dummy particles at its centre: on a slope
     of 1:s the faces step by dr / s from column to column instead of a dr every s columns.
-    The obstacles keep the lattice's nodes (those below the bed are the bed's)."""
+    The obstacles keep the lattice's nodes above the bed (below it the bed's columns
+    go on)."""
     L = layers * p.dr
     V = g.vertices
     box = (V[:, 0].min() - L, V[:, 1].min() - L - p.dr, V[:, 0].max() + L,
            V[:, 1].max() + L + p.dr)
+    columns = p.walls == "dummy" and p.bed_layout == "columns"
     x, z = lattice(g, p.dr, *box)
-    if p.bed_layout == "columns":
+    if columns:
         z = z + column_shift(g, x, p.dr)
     solid, dist = classify_points(g, x, z)
     keep = solid & (dist <= L) & (z >= box[1] + p.dr) & (z <= box[3] - p.dr)
-    if p.bed_layout == "columns" and g.poly_start.size > 1:
-        # the moved nodes inside an obstacle give way to the obstacle's lattice nodes
-        keep &= ~in_obstacles(g, x, z)
+    if columns and g.poly_start.size > 1:
+        # above the bed the moved nodes inside an obstacle give way to the obstacle's
+        # lattice nodes (same columns); those within dr/4 above the bed are dropped, so
+        # that none comes closer than 0.75 dr to its column's top bed particle
+        keep &= ~(in_obstacles(g, x, z) & (z >= np.interp(x, g.bed_x, g.bed_z)))
         xo, zo = lattice(g, p.dr, *box)
-        solid, dist = classify_points(g, xo, zo)
-        ko = in_obstacles(g, xo, zo) & (dist <= L) & (zo >= np.interp(xo, g.bed_x, g.bed_z))
+        _, dist = classify_points(g, xo, zo)
+        ko = in_obstacles(g, xo, zo) & (dist <= L) & (
+            zo >= np.interp(xo, g.bed_x, g.bed_z) + 0.25 * p.dr)
         x, z = np.concatenate([x[keep], xo[ko]]), np.concatenate([z[keep], zo[ko]])
         keep = np.ones(x.size, dtype=np.bool_)
     if p.left == "periodic":

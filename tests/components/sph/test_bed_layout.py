@@ -95,3 +95,31 @@ def test_the_columns_layout_keeps_the_obstacles_lattice():
     assert d[:, 1].min() > 0.6 * dr
     s.advance(0.2)
     assert s.guard.state["ok"] and s.guard.state["escaped"] == 0
+
+
+@pytest.mark.parametrize("bottom", [-0.1, 0.0135, 0.0175, 0.02, 0.0225])
+def test_a_block_crossing_a_sloping_bed_leaves_no_hole_and_no_pair(bottom):
+    """A block [0.3, 0.5] x [bottom, 0.3] on a 1:20 bed, drawn from below the bed or with
+    its bottom just above or below it at its foot: every dummy particle the lattice layout
+    puts within the kernel's reach of the fluid has one of the columns layout within
+    0.75 dr (no hole at the block's feet), and no two come closer than 0.6 dr."""
+    from scipy.spatial import cKDTree
+
+    scene = {"scene": {"g": G}, "bathymetry": {"points": [[-1.0, -0.05], [2.0, 0.1]]},
+             "sph": {"x0": 0.0, "x1": 1.0, "dr": 0.01, "c0": 10.0, "z1": 0.4,
+                     "fluid": [{"box": [0.0, -0.05, 1.0, 0.2]}]},
+             "obstacles": [{"polygon": [[0.3, bottom], [0.5, bottom], [0.5, 0.3],
+                                        [0.3, 0.3]]}]}
+    walls = {}
+    for layout in ("columns", "lattice"):
+        s = Solver(params_from_scene({**scene, "sph": {**scene["sph"], "bed_layout": layout}}))
+        n = s.store.n
+        w = s.store.kind[:n] == 1
+        walls[layout] = np.c_[s.store["x"][:n][w], s.store["z"][:n][w]]
+        fluid = np.c_[s.store["x"][:n][~w], s.store["z"][:n][~w]]
+    dr = 0.01
+    near = cKDTree(fluid).query(walls["lattice"])[0] < 4 * dr
+    gap = cKDTree(walls["columns"]).query(walls["lattice"][near])[0]
+    assert gap.max() < 0.75 * dr, gap.max() / dr
+    d, _ = cKDTree(walls["columns"]).query(walls["columns"], k=2)
+    assert d[:, 1].min() > 0.6 * dr, d[:, 1].min() / dr
