@@ -414,9 +414,10 @@ class Summary:
         self._last = 0.0
         self.write(force=True)
 
-    def update(self, **kw: Any) -> None:
+    def update(self, force: bool = False, **kw: Any) -> None:
+        """Set fields and write (when ``every_s`` has passed, or ``force``)."""
         self.data.update(kw)
-        self.write()
+        self.write(force)
 
     def write(self, force: bool = False) -> None:
         now = time.monotonic()

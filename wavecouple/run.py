@@ -485,11 +485,10 @@ class _SummaryBook:
         """The run's end written; the status and reason returned, ``failed`` if summary.json
         itself cannot be written (e.g. the disk is full: the run's status is what matters)."""
         assert self.summary is not None
-        # the end's fields set without writing: update() writes when a second has passed,
-        # and on a full disk only the forced write below falls back to the compact form
-        self.summary.data.update(status=status, reason=reason, wall_time_s=wall_time_s)
         try:
-            self.summary.write(force=True)
+            # forced: on a full disk only a forced write falls back to the compact form
+            self.summary.update(force=True, status=status, reason=reason,
+                                wall_time_s=wall_time_s)
         except OSError as e:
             return "failed", (f"{reason}; and summary.json could not be written: "
                               f"{_describe_os_error(e)}")

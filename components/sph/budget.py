@@ -102,7 +102,7 @@ def estimate(p) -> Size:
         z_lo, z_hi = min(z_lo, *(q[1] for q in poly)), max(z_hi, *(q[1] for q in poly))
     walls = layers * length / dr + 4 * layers ** 2
     lattice = (x_hi - x_lo + 2 * reach) * (z_hi - z_lo + 2 * reach + 2 * dr) / dr / dr
-    if p.walls == "dummy" and p.bed_layout == "columns" and p.obstacles:
+    if p.bed_columns and p.obstacles:
         lattice *= 2          # the obstacles' nodes: the lattice classified a second time
     return Size(fluid=fluid_area / dr / dr, walls=walls, lattice=lattice)
 

@@ -420,7 +420,7 @@ def wall_particles(g: Geometry, p, layers: int) -> tuple[np.ndarray, np.ndarray]
     V = g.vertices
     box = (V[:, 0].min() - L, V[:, 1].min() - L - p.dr, V[:, 0].max() + L,
            V[:, 1].max() + L + p.dr)
-    columns = p.walls == "dummy" and p.bed_layout == "columns"
+    columns = p.bed_columns
     x, z = lattice(g, p.dr, *box)
     if columns:
         z = z + column_shift(g, x, p.dr)
@@ -432,9 +432,10 @@ def wall_particles(g: Geometry, p, layers: int) -> tuple[np.ndarray, np.ndarray]
         # that none comes closer than 0.75 dr to its column's top bed particle
         keep &= ~(in_obstacles(g, x, z) & (z >= np.interp(x, g.bed_x, g.bed_z)))
         xo, zo = lattice(g, p.dr, *box)
-        _, dist = classify_points(g, xo, zo)
-        ko = in_obstacles(g, xo, zo) & (dist <= L) & (
-            zo >= np.interp(xo, g.bed_x, g.bed_z) + 0.25 * p.dr)
+        inside = in_obstacles(g, xo, zo) & (zo >= np.interp(xo, g.bed_x, g.bed_z)
+                                            + 0.25 * p.dr)
+        xo, zo = xo[inside], zo[inside]
+        ko = classify_points(g, xo, zo)[1] <= L
         x, z = np.concatenate([x[keep], xo[ko]]), np.concatenate([z[keep], zo[ko]])
         keep = np.ones(x.size, dtype=np.bool_)
     if p.left == "periodic":

@@ -57,7 +57,7 @@ class Guard:
         self.g = geometry
         self.tol = p.density_tolerance
         # where the bed's dummy particles have their faces (geometry.bed_wall_top)
-        self.columns = p.walls == "dummy" and p.bed_layout == "columns"
+        self.columns = p.bed_columns
         self.dt_floor = p.dt_min_ratio * dt_rest
         self.every = every
         self.state = {"ok": True, "cause": None, "message": "", "rho_min_ratio": 1.0,

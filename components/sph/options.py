@@ -195,6 +195,11 @@ class SPHOptions(ModelOptions, OpenBoundaryOptions, ParallelOptions, GuardOption
         """{key: (option, value) it needs} of every model key."""
         return {k: meta(cls, k)["needs"] for k in cls.model_fields if "needs" in meta(cls, k)}
 
+    @property
+    def bed_columns(self) -> bool:
+        """The bed's dummy particles are in the columns layout (dummy walls only)."""
+        return self.walls == "dummy" and self.bed_layout == "columns"
+
     def reads(self, key: str) -> bool:
         """Whether the solver reads ``key`` with these choices (a model key only with its
         model selected)."""

@@ -194,9 +194,9 @@ def test_full_disk_in_the_netcdf_fields_is_one_line(tmp_path: Path) -> None:
 
 def test_the_end_of_a_run_on_a_full_disk_is_written_in_place(tmp_path: Path,
                                                               monkeypatch) -> None:
-    """A run's end on a full disk, a second or more after summary.json was last written
-    (a slow finish): closing the book returns the failed status instead of raising, and
-    summary.json holds it (the compact form, written in place). On the full disk a
+    """The end of a run on a full disk when summary.json's periodic write is due: closing
+    the book returns the failed status instead of raising, and summary.json holds it (the
+    compact form, written in place). On the full disk a
     periodic rewrite is skipped, leaving the last copy whole (the run fails on its own
     output files, which name themselves); any other error of it names summary.json."""
     import errno
