@@ -297,11 +297,16 @@ RULES: tuple[Rule, ...] = (
 )
 
 
-def _model_key_rule(key: str, option: str, value: str) -> Rule:
+def _toml(value: object) -> str:
+    """A choice as a scene writes it: 'dummy', true."""
+    return str(value).lower() if isinstance(value, bool) else repr(value)
+
+
+def _model_key_rule(key: str, option: str, value: object) -> Rule:
     return Rule(f"R-model-key-{key}", (f"sph.{key}", f"sph.{option}"),
                 lambda s: s.sph is not None and key in s.sph.model_fields_set
                 and getattr(s.sph, option) != value,
-                f"sph.{key} is read only with sph.{option} = {value!r} (a plug-in model's "
+                f"sph.{key} is read only with sph.{option} = {_toml(value)} (a plug-in model's "
                 "key): select that model or remove the key (it would be ignored)")
 
 

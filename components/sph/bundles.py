@@ -51,6 +51,9 @@ DeltaArrays = namedtuple("DeltaArrays", ("kind", "z", "m", "rho", "drho"))
 # dummy walls: fluid state and wall mirror points read; p, rho, ut, wt of walls written
 AdamiArrays = namedtuple("AdamiArrays", ("kind", "x", "z", "u", "w", "m", "xm", "zm", "p",
                                          "rho", "ut", "wt"))
+# dummy-wall friction: fluid state and wall mirror points read; au, aw added to
+FrictionArrays = namedtuple("FrictionArrays", ("kind", "x", "z", "u", "w", "m", "xm", "zm",
+                                               "au", "aw"))
 
 # -- scalar constants (unit members: the scheme's parameter names) --------------------
 # delta-SPH with its hydrostatic correction
@@ -62,6 +65,9 @@ ArtViscConsts = namedtuple("ArtViscConsts", ("alpha", "h", "c0"))
 LaminarConsts = namedtuple("LaminarConsts", ("nu", "h"))
 # hydrostatic wall extrapolation and the inverse Tait law: body force (gx, gz), rho0, B, xi
 Hydro = namedtuple("Hydro", ("gx", "gz", "rho0", "B", "xi"))
+# dummy-wall friction (wall_friction.py): on/off, 1 / L_w, roughness, nu, dr, h, rho0
+FrictionConsts = namedtuple("FrictionConsts", ("friction_on", "friction_norm", "friction_ks",
+                                               "nu", "dr", "h", "rho0"))
 
 # -- USAW walls and the k-epsilon wall functions --------------------------------------
 # segment cell list (usaw/segment_cells.py): grid = (x0, z0, cs, ncx, ncz), cell start,

@@ -33,7 +33,8 @@ without fluid neighbours keeps p = 0, rho = rho0. Which lattice nodes become wal
 particles is in ``geometry.py``; ``setup`` computes the mirror points ``xm zm`` once.
 
 A short-range contact force (``wall_contact.py``, ``sph.wall_contact_range``) holds the
-particles the mirrored pressure cannot: films at a few pascals, particles in tension.
+particles the mirrored pressure cannot: films at a few pascals, particles in tension. The
+wall law's friction on free-slip walls is ``wall_friction.py`` (``sph.wall_friction``).
 
 ``adami_walls`` arguments (``bundles.py``): ``pairs`` the pair arrays; ``a`` an
 ``AdamiArrays`` (kind x z u w m, the mirror points xm zm read; p rho ut wt of the walls
@@ -56,6 +57,9 @@ from .units import Model, Unit
 from .wall_contact import CONTACT
 from .wall_contact import check as contact_check
 from .wall_contact import derive as contact_derive
+from .wall_friction import FRICTION
+from .wall_friction import check as friction_check
+from .wall_friction import derive as friction_derive
 
 
 @njit(cache=True, inline="always")
@@ -167,7 +171,17 @@ ADAMI = Unit("adami_walls", adami_walls, phase="pair",
              bundles=(AdamiArrays, CellGrid, Hydro, "noslip", "h"), doc=__doc__,
              symbols=False)
 
-# the contact force (wall_contact.py) runs after the pair sums, so the fused force loop
-# (scheme.FUSIONS) still matches the core forces stage
-MODEL = Model("dummy", units={"walls": (ADAMI,), "post": (CONTACT,)}, setup=setup,
-              derive=contact_derive, check=contact_check)
+
+
+def derive(params) -> dict[str, float]:
+    return {**contact_derive(params), **friction_derive(params)}
+
+
+def check(params) -> list[str]:
+    return contact_check(params) + friction_check(params)
+
+
+# the contact force (wall_contact.py) and the friction (wall_friction.py) run after the
+# pair sums, so the fused force loop (scheme.FUSIONS) still matches the core forces stage
+MODEL = Model("dummy", units={"walls": (ADAMI,), "post": (CONTACT, FRICTION)}, setup=setup,
+              derive=derive, check=check)

@@ -51,7 +51,7 @@ class DomainOptions(Options):
     alpha: float = option(0.02, "artificial viscosity coefficient (viscosity = 'artificial')",
                           ge=0)
     nu: float = option(1.0e-6, "kinematic viscosity ('laminar', which needs nu > 0; the "
-                       "molecular part of 'k-epsilon')", "m2/s", ge=0)
+                       "molecular part of 'k-epsilon' and of sph.wall_friction)", "m2/s", ge=0)
     delta: float = option(0.1, "delta-SPH density diffusion coefficient (0: off)", ge=0)
     delta_hydrostatic: bool = option(True, "hydrostatic correction of the delta-SPH term")
     cfl: float = option(0.25, "time step dt = cfl h / (c0 + |v|max)", gt=0, le=0.5)
@@ -162,6 +162,16 @@ class ModelOptions(Options):
         "bed lies on their top face at each column's centre (a smooth slope); 'lattice': "
         "the lattice nodes, a staircase on a slope (the same on a flat bed at the lowest "
         "bed point)", needs=DUMMY)
+    # the free-slip wall leaves a thin run-up tongue nothing but gravity to brake it, the
+    # no-slip mirror with artificial viscosity brakes it far too hard (docs/results/sph.md,
+    # "Solitary-wave run-up")
+    wall_friction: bool = option(
+        False, "the walls' shear stress on the fluid from the wall law (smooth, or rough of "
+        "wall_friction_roughness; molecular viscosity sph.nu), spread over the first ~2 dr "
+        "of fluid; needs sph.slip = 'free-slip'", needs=DUMMY, param="friction")
+    wall_friction_roughness: float = option(
+        0.0, "equivalent sand roughness k_s of the walls' friction (0: smooth)", "m",
+        needs=("wall_friction", True), param="friction_ks", ge=0)
     # segments of length dr within 2h: about 8 h/dr, plus 4 at a corner
     usaw_max_segments: int = option(
         32, "K, most wall segments one particle may see within 2h (overflow is counted in "

@@ -112,6 +112,11 @@ def params_from_scene(scene: dict, check: bool = True,
     return p
 
 
+def _shown(value: Any) -> str:
+    """A choice as a scene writes it: 'dummy', true."""
+    return str(value).lower() if isinstance(value, bool) else repr(value)
+
+
 def check_params(p: SPHParams) -> list[str]:
     """Every violation the options model cannot see in a parameter set: model keys given
     without their model, combinations of options, the selected models' own checks, the
@@ -122,8 +127,9 @@ def check_params(p: SPHParams) -> list[str]:
     e: list[str] = []
     for key in p.unselected_model_keys():
         opt, val = p.model_keys()[key]
-        e.append(f"sph.{key} is read by sph.{opt}={val!r} only (this scene has sph.{opt}="
-                 f"{getattr(p, opt)!r}): remove it or select that model")
+        have = getattr(p, opt)
+        e.append(f"sph.{key} is read by sph.{opt}={_shown(val)} only (this scene has "
+                 f"sph.{opt}={_shown(have)}): remove it or select that model")
     if p.viscosity == "laminar" and p.nu <= 0:
         e.append("sph.viscosity='laminar' needs sph.nu > 0")
     if p.kernel not in WALL_KERNELS[p.walls]:

@@ -53,8 +53,10 @@ def test_missing_required_and_bad_values() -> None:
         parse({**COUPLED, "sph": {**COUPLED["sph"], "dr": -0.01}})
 
 
-def _another_choice(option: str, value: str) -> str:
+def _another_choice(option: str, value: object) -> object:
     """A choice of [sph] ``option`` other than ``value`` (to leave a model unselected)."""
+    if isinstance(value, bool):
+        return not value
     return next(c for c in get_args(SPHOptions.model_fields[option].annotation) if c != value)
 
 
