@@ -238,6 +238,7 @@ def profile(dr: float, threads: int, nsteps: int = 50) -> dict:
         timed_step(s, s.dt, tm)
     total = time.perf_counter() - t0
     unfused = sch.Scheme(s.p, s.store, s.search, fuse=False)
+    unfused.setup_models(s.geometry)
     s.search.build(s.store.n, s.store["x"], s.store["z"])   # with the symbols it reads
     tf, tu = [], []
     for _ in range(20):

@@ -24,7 +24,7 @@ import importlib
 import numpy as np
 from numba import njit, prange
 
-from . import dummy_walls, eos
+from . import droplets, dummy_walls, eos
 from .continuity import CONTINUITY, DELTA_SPH
 from .fused import FUSED
 from .momentum import BODY_FORCE, PRESSURE
@@ -91,7 +91,10 @@ def model_entries(p) -> list[tuple[str, str, Model | str]]:
 
 
 def models_for(p) -> list[Model]:
-    return [resolve(entry, key, value) for key, value, entry in model_entries(p)]
+    """The plug-in models of a parameter set, then the lone-droplet reset (after the
+    equation of state in the state stage)."""
+    return [resolve(entry, key, value) for key, value, entry in model_entries(p)] + \
+        [droplets.MODEL]
 
 
 def base_params(p) -> dict[str, float]:

@@ -176,6 +176,7 @@ class SPHService(ParticleModelService):
             "energy": e, "n_fluid": st.count(FLUID), "n_buffer": st.count(BUFFER),
             "n_wall": st.count(WALL), "n_active": self._n_active(),
             "created": s.created, "deleted": s.deleted, "guard": dict(s.guard.state),
+            "lone_droplets": int(np.count_nonzero(st["lone"][: st.n_owned])),
             "setup_s": self.setup_s, "jit_compile_s": meter_of(self).seconds,
             "threads": get_num_threads(),
             "walls": s.p.walls, "viscosity": s.p.viscosity,

@@ -195,6 +195,7 @@ class MPISPHService(SPHService):
         d["guard"] = g
         d["created"] = int(self._sum(s.created))
         d["deleted"] = int(self._sum(s.deleted))
+        d["lone_droplets"] = int(self._sum(d["lone_droplets"]))
         if s.boundary is not None:
             d["open_boundary"] = self._merged_boundary(s.boundary.diagnostics())
         d["mpi"] = {**s.exchange_stats(), "pids": self.comm.allgather(os.getpid())}

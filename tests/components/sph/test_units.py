@@ -237,6 +237,7 @@ def test_fused_forces_equal_the_separate_units(viscosity, delta):
     from components.sph.scheme import Scheme
 
     ref = Scheme(s.p, st, s.search, fuse=False)
+    ref.setup_models(s.geometry)
     assert "wcsph_forces" not in [u.name for u in ref.stages["forces"]]
     # the fused loop evaluates the pair symbols in place: its pairs were built without them
     assert not s.search.has_symbols
