@@ -58,7 +58,7 @@ def test_drops_on_the_bed_gain_no_energy(slope):
     assert drops.size >= 4
     s.store["x"][drops] = 0.15 + 0.1 * np.arange(drops.size)
     s.store["z"][drops] = s.store["x"][drops] * slope + 0.8 * dr
-    e0 = dict(zip(s.store.ids[drops].tolist(), (g * s.store["z"][drops]).tolist()))
+    e0 = dict(zip(s.store.ids[drops].tolist(), (g * s.store["z"][drops]).tolist(), strict=True))
     cos = 1 / math.hypot(1, slope)
     worst = -math.inf
     while s.t < t - 1e-9:
