@@ -1,17 +1,19 @@
 """Lone droplets: a fluid particle with no fluid or buffer neighbour is a drop in air.
 
-Its density then means nothing the continuity equation could keep: with only wall
-particles in its support (a drop thrown onto the dry beach, a film's last particle) every
-approach to the wall raises it and every retreat lowers it, and the pressure that follows
-pulls a drop in tension into the wall (whose own pressure is clipped at 0) while the
-contact force pushes it back out: in the run-up scene a drop left behind the tongue
-chattered on the bed at 1-2 m/s for half a second until its density fell to 0.75 rho0 and
-the guard stopped the run. A drop in air is at the ambient pressure, so this unit gives
-every fluid particle without a fluid or buffer neighbour p = 0 and rho = rho0 (its
-predicted and half-step densities), before the walls and the forces see it; its weight
-then rests on the wall's extrapolated pressure as a film's does. Mass is untouched.
-The field ``lone`` is 1 on the particles reset at the last evaluation; the SPH service
-reports their number as ``lone_droplets``.
+A drop in air is never in tension. Its density means nothing the continuity equation
+could keep: with only wall particles in its support (a drop thrown onto the dry beach, a
+film's last particle) every approach to the wall raises it and every retreat lowers it,
+and a drop in tension is pulled into the wall (whose own pressure is clipped at 0) while
+the contact force pushes it back out: in the run-up scene a drop left behind the tongue
+chattered on the bed at 1-2 m/s for half a second until its density fell to 0.75 rho0
+and the guard stopped the run. This unit gives every fluid particle without a fluid or
+buffer neighbour rho >= rho0 and p >= 0 (its predicted and half-step densities too),
+before the walls and the forces see it. Compression is kept: a drop flying at a wall
+still meets the pressure it builds against it (resetting it to rho0 as well let a drop
+sliding up the frictionless beach at 2 m/s through the far wall, with only the contact
+force, built for 0.1 c0, to stop it). Mass is untouched. The field ``lone`` is 1 on the
+particles seen alone at the last evaluation; the SPH service reports their number as
+``lone_droplets``.
 """
 
 from __future__ import annotations
@@ -33,9 +35,11 @@ def lone_droplets(n, nbr_start, nbr_j, wij, fij, kind, rho, rho_h, p, lone, rho0
                 alone = False
                 break
         if alone:
-            rho[i] = rho0
-            rho_h[i] = rho0
-            p[i] = 0.0
+            if rho[i] < rho0:
+                rho[i] = rho0
+                p[i] = 0.0
+            if rho_h[i] < rho0:
+                rho_h[i] = rho0
             lone[i] = 1.0
 
 

@@ -1,6 +1,6 @@
 """Lone droplets (components/sph/droplets.py): a fluid particle with only wall particles in
-its support is a drop at the ambient pressure (p = 0, rho = rho0), marked; one with a
-fluid neighbour keeps its density. Drops let go just above the bed stay on it at rho0
+its support is a drop in air, never in tension (rho >= rho0, p >= 0), and marked; one
+with a fluid neighbour keeps its density. Drops let go just above the bed stay on it at rho0
 and bounce no higher than they fell: no chatter that feeds on the drop's pressure."""
 
 from __future__ import annotations
@@ -17,22 +17,23 @@ from components.sph.store import FLUID, WALL
 from components.sph.units import call_unit
 
 
-def test_only_particles_without_fluid_neighbours_are_reset_and_marked():
-    kind = np.array([FLUID, WALL, FLUID, FLUID, WALL], dtype=np.int32)
-    # 0 sees a wall only, 2 and 3 see each other, 4 is a wall (never reset)
-    nbrs = [[1], [0], [3, 1], [2], [0]]
+def test_only_lone_particles_in_tension_are_lifted_to_rho0_and_all_lone_are_marked():
+    kind = np.array([FLUID, WALL, FLUID, FLUID, WALL, FLUID], dtype=np.int32)
+    # 0 and 5 see a wall only, 2 and 3 see each other, 4 is a wall (never changed)
+    nbrs = [[1], [0], [3, 1], [2], [0], [4]]
     nbr_start = np.concatenate([[0], np.cumsum([len(b) for b in nbrs])]).astype(np.int64)
     nbr_j = np.concatenate(nbrs).astype(np.int64)
     zeros = np.zeros(nbr_j.size)
-    rho = np.array([800.0, 1200.0, 990.0, 1010.0, 700.0])
-    arrays = {"kind": kind, "rho": rho.copy(), "rho_h": rho.copy(), "p": np.full(5, -50.0),
-              "lone": np.full(5, 7.0)}
-    call_unit(droplets.LONE, 5, arrays, {"rho0": 1000.0},
+    rho = np.array([800.0, 1200.0, 990.0, 1010.0, 700.0, 1100.0])
+    p = np.array([-50.0, -50.0, -50.0, 50.0, -50.0, 70.0])
+    arrays = {"kind": kind, "rho": rho.copy(), "rho_h": rho - 1.0, "p": p.copy(),
+              "lone": np.full(6, 7.0)}
+    call_unit(droplets.LONE, 6, arrays, {"rho0": 1000.0},
               pairs=(nbr_start, nbr_j, zeros, zeros))
-    assert arrays["rho"].tolist() == [1000.0, 1200.0, 990.0, 1010.0, 700.0]
-    assert arrays["rho_h"].tolist() == arrays["rho"].tolist()
-    assert arrays["p"].tolist() == [0.0, -50.0, -50.0, -50.0, -50.0]
-    assert arrays["lone"].tolist() == [1.0, 0.0, 0.0, 0.0, 0.0]
+    assert arrays["rho"].tolist() == [1000.0, 1200.0, 990.0, 1010.0, 700.0, 1100.0]
+    assert arrays["rho_h"].tolist() == [1000.0, 1199.0, 989.0, 1009.0, 699.0, 1099.0]
+    assert arrays["p"].tolist() == [0.0, -50.0, -50.0, 50.0, -50.0, 70.0]
+    assert arrays["lone"].tolist() == [1.0, 0.0, 0.0, 0.0, 0.0, 1.0]
 
 
 def _fluid(s: Solver) -> np.ndarray:
@@ -46,7 +47,7 @@ def test_drops_on_the_bed_gain_no_energy(slope):
     the bed (its centre -0.2-1 dr above the bed's face; the contact force stops it within
     0.014 dr below it) at rho0, and its energy 1/2 |v|^2 + g z never exceeds g z at its
     release by more than 2 % of the fall's g 0.8 dr (the contact force is conservative
-    and the drop's pressure stays 0); each is marked a lone drop."""
+    and the drop is never in tension); each is marked a lone drop."""
     dr, g, t = 0.005, 9.81, 0.5
     zb = 0.5 * slope
     scene = {"scene": {"g": g}, "bathymetry": {"points": [[0.0, 0.0], [1.0, slope]]},
