@@ -22,8 +22,8 @@ spread over the fluid next to the wall by each particle's wall fraction
 t_i the unit tangential velocity and L_w the sum of omega over a column of a lattice at
 rest on a flat wall (``derive``), so a column of fluid of width dr receives the force
 rho u*^2 dr: the wall law's stress on each dr of wall. A film thinner than the kernel
-receives the part of it its particles carry (a film one particle thick ~3/4, two ~0.97 at
-h/dr = 2). The wall and the normal come from the nearest wall point of the fluid's
+receives the part of it its particles carry (a lattice film one particle thick 0.80, two
+0.99 at h/dr = 2). The wall and the normal come from the nearest wall point of the fluid's
 wall neighbours: wall particle j's point on the wall is the midpoint of j and its mirror
 image (``dummy_walls.setup``), its normal points from j to its image, and d is the
 distance to the wall line through the nearest such point.
