@@ -82,7 +82,7 @@ def test_the_reference_uncertainty_comes_from_its_run_at_twice_the_dr(tmp_path) 
     assert (tmp_path / "a.png").stat().st_size > 10_000 < (tmp_path / "b.png").stat().st_size
 
 
-def test_quick_study_on_a_tiny_scene(tmp_path) -> None:
+def test_quick_study_on_a_tiny_scene(tmp_path, monkeypatch) -> None:
     """The whole speed-accuracy pipeline on a tiny coupled scene: CSV and chart (every
     variant's services in its `wavecouple run` process: the transports are tested elsewhere,
     the study's own work here)."""
@@ -112,6 +112,9 @@ def test_quick_study_on_a_tiny_scene(tmp_path) -> None:
     sph_done = [r for r in done if r["family"] != "bsq" and r["reference"] == "False"]
     assert sph_done and all(math.isfinite(float(r["error_pressure_nrms"])) for r in sph_done)
     assert all(r["error_pressure_nrms"] == "nan" for r in table if r["family"] == "bsq")
+    # the resume would draw the charts above again from the same rows (4 s): left out
+    monkeypatch.setattr(speed_accuracy, "chart", lambda *a, **k: None)
+    monkeypatch.setattr(speed_accuracy, "gauge_chart", lambda *a, **k: None)
     again = speed_accuracy.run(base, tmp_path, quick=True, jobs=2)     # resumes: no reruns
     assert [r["wall_s"] for r in again] == [r["wall_s"] for r in rows]
 

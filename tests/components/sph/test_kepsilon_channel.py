@@ -27,11 +27,13 @@ def one_thread():
 def developed():
     n = numba.get_num_threads()
     numba.set_num_threads(1)
-    c = Column(depth=0.1, rows=40, ustar=0.02, nu=1e-6)
+    # 5 columns: the centre column and the two either side that its kernel (radius 2.6 dr)
+    # reaches give the centre's rates bit for bit as the default 9 do, at 5/9 of the pairs
+    c = Column(depth=0.1, rows=40, ustar=0.02, nu=1e-6, cols=5)
     R, us = c.rows, c.ustar_ref
     # start from a uniform (plug) velocity with an arbitrary turbulence level
     c.set_rows(np.full(R, 0.4), np.full(R, us * us / 0.3), np.full(R, us**3 / (0.41 * 0.05)))
-    c.run(150.0)
+    c.run(150.0, cfl=0.3)   # the developed column as at cfl 0.25 within 3e-6 (Column.run)
     numba.set_num_threads(n)
     return c
 

@@ -21,13 +21,16 @@ USTAR = 0.02
 GX = USTAR**2 / H
 
 
-def channel_scene(n_depth: int = 20) -> dict:
+def channel_scene(n_depth: int = 20, length: float = 0.1) -> dict:
+    """A periodic channel ``length`` long. Its flow is uniform along x, so the mean velocity
+    does not depend on the length (u_mean / (g_x t) = 1.0514 at 0.1, 0.15 and 0.3 m): 0.1 m
+    (20 columns, several kernel supports) keeps the particle count, hence the cost, low."""
     dr = H / n_depth
     return {"scene": {"g": 9.81}, "bathymetry": {"points": [[-1.0, 0.0], [2.0, 0.0]]},
-            "sph": {"x0": 0.0, "x1": 0.3, "dr": dr, "c0": 10.0, "walls": "usaw",
+            "sph": {"x0": 0.0, "x1": length, "dr": dr, "c0": 10.0, "walls": "usaw",
                     "viscosity": "k-epsilon", "z1": 2 * H, "left": "periodic",
                     "right": "periodic", "h_over_dr": 1.3, "nu": 1e-6,
-                    "body_force": [GX, 0.0], "fluid": [{"box": [0.0, 0.0, 0.3, H]}]}}
+                    "body_force": [GX, 0.0], "fluid": [{"box": [0.0, 0.0, length, H]}]}}
 
 
 @pytest.fixture(scope="module")

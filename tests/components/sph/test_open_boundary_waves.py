@@ -94,7 +94,10 @@ def _drift(r):
 
 @pytest.fixture(scope="module")
 def osc2():
-    return oscillation(2)
+    """Two 4 s periods: the excursion of the ten-period run's 8 s periods (0.13 m > D, ~130
+    particles through the buffer each half period) at twice the velocity, in half the
+    flow time."""
+    return oscillation(2, T=4.0)
 
 
 def test_oscillating_flow_no_holes_no_duplicates(osc2):
@@ -103,8 +106,8 @@ def test_oscillating_flow_no_holes_no_duplicates(osc2):
 
 
 def test_oscillating_flow_mass_drift_below_1pct(osc2):
-    """Target of the issue: fluid mass drift < 1 %: the period means (measured -0.04 %,
-    -0.08 %) and the period ends (-0.67 %, +0.33 %; one particle is 0.33 %)."""
+    """Target of the issue: fluid mass drift < 1 %: the period means (measured +0.08 %,
+    +0.17 %) and the period ends (-0.66 %, -0.66 %; one particle is 0.33 %)."""
     print("period means", osc2["period_mean"], "ends", osc2["mass"])
     assert np.max(_drift(osc2)) < 0.01, osc2["period_mean"]
     assert np.max(np.abs(osc2["mass"])) < 0.01, osc2["mass"]
