@@ -172,7 +172,6 @@ ADAMI = Unit("adami_walls", adami_walls, phase="pair",
              symbols=False)
 
 
-
 def derive(params) -> dict[str, float]:
     return {**contact_derive(params), **friction_derive(params)}
 
