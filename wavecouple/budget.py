@@ -102,7 +102,7 @@ def estimate(scene: Scene) -> Estimate:
         size = sph_budget.estimate(p)
         particles = size.particles
         sph_steps = sph_budget.steps(p, duration)
-        sph_wall = particles * sph_steps / sph_budget.PARTICLE_STEPS_PER_S
+        sph_wall = sph_budget.particle_steps(p, duration) / sph_budget.PARTICLE_STEPS_PER_S
         mem += sph_budget.SERVICE_BYTES + size.bytes
     window = scene.boussinesq.dt if scene.boussinesq is not None else scene.output.every
     windows = duration / window

@@ -70,7 +70,37 @@ def _samples(a: float, b: float, n: int = 64) -> list[float]:
     return [a + (b - a) * i / n for i in range(n + 1)]
 
 
+def _zone(p):
+    """The parameters of ``p``'s [[sph.refine]] zone, or None."""
+    if not p.refine:
+        return None
+    from .refine.zone import zone_params
+
+    return zone_params(p)
+
+
 def estimate(p) -> Size:
+    """The particle and lattice counts of the SPH setup of ``p``: ``Solver(p)``'s, with its
+    [[sph.refine]] zone's particles added (the two lattices are built one after the other)."""
+    own = _estimate_one(p)
+    zp = _zone(p)
+    if zp is None:
+        return own
+    z = _estimate_one(zp)
+    return Size(own.fluid + z.fluid, own.walls + z.walls, max(own.lattice, z.lattice))
+
+
+def particle_steps(p, duration: float) -> float:
+    """Particle-steps over ``duration`` at the steps at rest (:func:`steps`): the coarse
+    particles' and a [[sph.refine]] zone's at its own, smaller step."""
+    total = _estimate_one(p).particles * steps(p, duration)
+    zp = _zone(p)
+    if zp is not None:
+        total += _estimate_one(zp).particles * steps(zp, duration)
+    return total
+
+
+def _estimate_one(p) -> Size:
     """The particle and lattice counts of ``Solver(p)`` (``p``: SPHParams, x0 a number)."""
     dr, x0, x1 = float(p.dr), float(p.x0), float(p.x1)
     bed = [(float(a), float(b)) for a, b in p.bed]
@@ -109,7 +139,9 @@ def estimate(p) -> Size:
 
 def describe(p) -> str:
     """The keys that set the size, for a refusal: ``sph.dr = 0.0001 over ...``."""
-    return f"sph.dr = {p.dr!r} over sph.x0..x1 = {p.x0!r}..{p.x1!r}"
+    zone = (f" with its [[sph.refine]] zone at dr / {p.refine[0][1]} from x0 = "
+            f"{p.refine[0][0]!r}") if p.refine else ""
+    return f"sph.dr = {p.dr!r} over sph.x0..x1 = {p.x0!r}..{p.x1!r}{zone}"
 
 
 def size_problems(size: Size, what: str, available: int | None = None) -> list[str]:

@@ -24,6 +24,19 @@ class FluidBox(Options):
     box: tuple[float, float, float, float] = option(..., "[x0, z0, x1, z1] of the box", "m")
 
 
+class RefineZone(Options):
+    """[[sph.refine]]: a zone of finer particles at the right end (components/sph/refine)."""
+
+    x0: float = option(..., "left end of the zone: the zone's own finer particles solve "
+                       "[x0, sph.x1], driven at x0 by the coarse solution through a driven "
+                       "buffer (as the wave model drives sph.x0)", "m")
+    ratio: int = option(2, "the coarse sph.dr over the zone's particle spacing", ge=2, le=8)
+    window: float | None = option(
+        None, "exchange window: the coarse particles advance one window, then the zone "
+        "sub-cycles through it, driven by the coarse state linear in time between the "
+        "window's ends (unset: the coarse time step at rest, cfl h / c0)", "s", gt=0)
+
+
 class DomainOptions(Options):
     """Domain, resolution and physics."""
 
@@ -78,6 +91,15 @@ class GuardOptions(Options):
                                  gt=0)
     sort_every: int = option(20, "steps between locality sorts of the particle store", ge=1)
     max_steps: int = option(10_000_000, "hard cap on steps (an error when reached)", ge=1)
+
+
+class RefineOptions(Options):
+    """Finer particles where they pay (components/sph/refine)."""
+
+    refine: list[RefineZone] = option(
+        [], "[[sph.refine]] zones of finer particles (one, at the right end: the structure); "
+        "the coarse particles run everywhere, the zone's replace them in the outputs over "
+        "[x0, sph.x1]")
 
 
 class ParallelOptions(Options):
@@ -195,10 +217,11 @@ class ModelOptions(Options):
                             "m2/s3", needs=KEPS, param="keps_eps_min", gt=0)
 
 
-class SPHOptions(ModelOptions, OpenBoundaryOptions, ParallelOptions, GuardOptions,
-                 DomainOptions):
+class SPHOptions(ModelOptions, OpenBoundaryOptions, RefineOptions, ParallelOptions,
+                 GuardOptions, DomainOptions):
     """[sph]: the 2-D WCSPH model (near field, structures). The groups are the base
-    classes, in field order: domain, guards, parallel run, open boundary, models."""
+    classes, in field order: domain, guards, parallel run, refinement, open boundary,
+    models."""
 
     @classmethod
     def model_keys(cls) -> dict[str, tuple[str, str]]:

@@ -48,6 +48,7 @@ class SPHParams(SPHOptions):
     g: float = SceneTable.model_fields["g"]
     bed: tuple[tuple[float, float], ...] = ((-1.0e9, 0.0), (1.0e9, 0.0))  # no [bathymetry]
     fluid: tuple[tuple[float, float, float, float], ...] = ()
+    refine: tuple[tuple[float, int, float | None], ...] = ()   # (x0, ratio, window)
     obstacles: tuple[tuple[tuple[float, float], ...], ...] = ()
     gauges: tuple[tuple[str, float], ...] = ()
 
@@ -103,6 +104,7 @@ def params_from_scene(scene: dict, check: bool = True,
     bed = {"bed": tuple(inputs.bathymetry.points)} if inputs.bathymetry is not None else {}
     p = validated(params_type(options), {
         **given, **bed, "x0": opts.x0, "fluid": tuple(b.box for b in opts.fluid),
+        "refine": tuple((z.x0, z.ratio, z.window) for z in opts.refine),
         "g": inputs.scene.g, "obstacles": tuple(tuple(o.polygon) for o in inputs.obstacles),
         "gauges": tuple((gd.name, gd.x) for gd in inputs.gauges)}, "sph")
     if check:
@@ -165,7 +167,12 @@ def check_params(p: SPHParams) -> list[str]:
                          "errors above ~2 %)")
     if e:
         return e
-    return check_geometry(p)
+    e = check_geometry(p)
+    if e:
+        return e
+    from .refine import check_refine
+
+    return check_refine(p)
 
 
 def warn_scene(scene: dict) -> list[str]:

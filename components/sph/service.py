@@ -30,16 +30,17 @@ from interfaces.particle_model import (
 )
 
 from .budget import restore_problems, setup_problems
+from .checkpoint import CHECKPOINT_FORMAT, solver_state
 from .diagnostics import Probe, energy
 from .geometry import level_warnings
 from .jit_time import meter_of, timed, warm_up
 from .options import SPHOptions
 from .params import check_params, params_from_scene
+from .refine import NestedSolver
 from .solver import Solver
 from .store import BUFFER, FLUID, WALL
 
 EXTRA_FIELDS = ("k", "epsilon", "eps", "nu_t", "gamma")
-CHECKPOINT_FORMAT = 4    # 2: the open boundary's state; 3: its flux ledgers; 4: its z_alpha_over_h
 
 
 @timed  # diagnostics()['jit_compile_s']: numba compile/cache-load time of this service
@@ -68,7 +69,7 @@ class SPHService(ParticleModelService):
         if problems:
             raise OptionsError(problems)              # every problem at once
         t0 = time.perf_counter()
-        self.solver = self.solver_class(p)
+        self.solver = NestedSolver(p) if p.refine else self.solver_class(p)
         warm_up(self.solver)  # compile the step kernels now, not in the first window
         self.warnings = level_warnings(p)
         self.setup_s = time.perf_counter() - t0
@@ -127,38 +128,53 @@ class SPHService(ParticleModelService):
         return InterfaceState(**s.boundary.interface_state())
 
     # -- queries -----------------------------------------------------------------------
+    def _probe(self):
+        """Point queries: the solver's, or over a refined domain the zone's inside it."""
+        s = self._s()
+        return s.probe() if isinstance(s, NestedSolver) else Probe(s)
+
     def sample_eta(self, x: np.ndarray) -> np.ndarray:
-        return Probe(self._s()).eta(np.asarray(x, dtype=np.float64))
+        return self._probe().eta(np.asarray(x, dtype=np.float64))
 
     def sample_pressure(self, x: np.ndarray, z: np.ndarray) -> np.ndarray:
         x = np.asarray(x, dtype=np.float64)
         z = np.asarray(z, dtype=np.float64)
         if x.shape != z.shape:
             raise ValueError(f"sample_pressure: x and z differ in shape {x.shape} vs {z.shape}")
-        return Probe(self._s()).pressure(x, z)
+        return self._probe().pressure(x, z)
 
     def velocity_at(self, x: np.ndarray, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(u, w) by SPH interpolation at points (velocity at a given depth)."""
-        pr = Probe(self._s())
+        pr = self._probe()
         return pr.values(x, z, "u"), pr.values(x, z, "w")
 
     def particles(self) -> Particles:
-        st = self._s().store
-        return self._snapshot(np.nonzero(st.kind[:st.n_owned] != WALL)[0])
+        return self._snapshot(wall=False)
 
     def wall_particles(self) -> Particles:
-        st = self._s().store
-        return self._snapshot(np.nonzero(st.kind[:st.n_owned] == WALL)[0])
+        return self._snapshot(wall=True)
 
-    def _snapshot(self, sel: np.ndarray) -> Particles:
-        """Copies of the owned rows ``sel`` (no periodic ghosts)."""
+    def _snapshot(self, wall: bool) -> Particles:
+        """Copies of the owned wall (or active) rows (no periodic ghosts); over a refined
+        domain the zone's rows at x >= its x0 and the coarse ones elsewhere."""
         s = self._s()
-        st = s.store
-        extra = {k: st[k][sel] for k in EXTRA_FIELDS if k in st.f}   # fancy indexing copies
-        return Particles(t=s.t, x=st["x"][sel], z=st["z"][sel], u=st["u"][sel],
-                         w=st["w"][sel], pressure=st["p"][sel], density=st["rho"][sel],
-                         kind=st.kind[sel].astype(np.int32), id=st.ids[sel],
-                         mass=st["m"][sel], extra=extra)
+        if isinstance(s, NestedSolver):
+            parts = s.output_rows(wall)
+        else:
+            st = s.store
+            parts = [(s, np.nonzero((st.kind[:st.n_owned] == WALL) == wall)[0], 0)]
+        stores = [(p.store, sel, off) for p, sel, off in parts]
+
+        def cat(field: str) -> np.ndarray:    # fancy indexing copies
+            return np.concatenate([st[field][sel] for st, sel, _ in stores])
+
+        extra = {k: cat(k) for k in EXTRA_FIELDS if k in stores[0][0].f}
+        return Particles(t=s.t, x=cat("x"), z=cat("z"), u=cat("u"), w=cat("w"),
+                         pressure=cat("p"), density=cat("rho"),
+                         kind=np.concatenate([st.kind[sel] for st, sel, _ in stores]).astype(
+                             np.int32),
+                         id=np.concatenate([st.ids[sel] + off for st, sel, off in stores]),
+                         mass=cat("m"), extra=extra)
 
     def walls(self) -> Walls:
         g = self._s().geometry
@@ -181,16 +197,18 @@ class SPHService(ParticleModelService):
             "threads": get_num_threads(),
             "walls": s.p.walls, "viscosity": s.p.viscosity,
             "open_boundary": s.boundary.diagnostics() if s.boundary is not None else None,
+            "refine": s.zone_diagnostics() if isinstance(s, NestedSolver) else None,
             "warnings": list(self.warnings),
         }
 
     # -- restart -----------------------------------------------------------------------
     def checkpoint(self) -> dict[str, Any]:
+        """The solver's state; over a refined domain the zone's under "refine"."""
         s = self._s()
-        return {"format": CHECKPOINT_FORMAT, "t": s.t, "step": s.step_count, "dt": s.dt,
-                "mass0": s.mass0, "created": s.created, "deleted": s.deleted,
-                "stats": dict(s.stats), "store": s.store.state(),
-                "open_boundary": s.boundary.state() if s.boundary is not None else None}
+        state = solver_state(s)
+        if isinstance(s, NestedSolver):
+            state["refine"] = s.zone_state()
+        return state
 
     def restore(self, state: dict[str, Any]) -> None:
         """Every part of ``state`` is checked against this model (keys, counts, particle
@@ -203,6 +221,8 @@ class SPHService(ParticleModelService):
         s.restore(state)
         if s.boundary is not None:
             s.boundary.restore(state.get("open_boundary"))
+        if isinstance(s, NestedSolver):
+            s.restore_zone(state["refine"])
 
     def _check_format(self, state: dict[str, Any]) -> None:
         """The checkpoint's format and whether it has an open boundary, as this scene."""
@@ -215,29 +235,55 @@ class SPHService(ParticleModelService):
             raise ValueError("restore: the checkpoint was made "
                              f"{'without' if ob is None else 'with'} an open boundary, this "
                              f"scene has {'one' if s.boundary is not None else 'none'}")
+        zone, nested = state.get("refine") is not None, isinstance(s, NestedSolver)
+        if zone != nested:
+            raise ValueError("restore: the checkpoint was made "
+                             f"{'with' if zone else 'without'} a [[sph.refine]] zone, this "
+                             f"scene has {'one' if nested else 'none'}")
 
     def _check_state(self, state: dict[str, Any]) -> Check:
-        """The problems of ``state`` against the checkpoint this model would write now."""
+        """The problems of ``state`` against the checkpoint this model would write now:
+        the solver's part, and a refined domain's zone part against the zone's solver."""
         s = self._s()
-        check = Check()
-        ref = self.checkpoint()
-        st = state.get("store")
-        n = _particle_count(st, check)
-        check.special = functools.partial(_special_node, check)
-        check.array_rule = functools.partial(_particle_array_problem, n=n)
-        check.finite = lambda path: path in ("t", "mass0")   # the clock and the mass
-        check.like(ref, state, "")
-        if not check.problems and n is not None and st["ids"].size and \
-                st["next_id"] <= int(st["ids"].max()):
-            check.add(f"store.next_id = {st['next_id']}: not above the largest id")
-        if not check.problems and s.boundary is not None:
-            s.boundary.check_state(state.get("open_boundary"))
+        main = {k: v for k, v in state.items() if k != "refine"}
+        check = _check_solver_state(main, s)
+        if isinstance(s, NestedSolver):
+            ref = s.zone_state()
+            got = state["refine"]
+            if not isinstance(got, dict) or set(got) != set(ref):
+                check.add(f"refine: expected keys {sorted(ref)}")
+                return check
+            zone = _check_solver_state(got["zone"], s.fine)
+            last = Check()
+            last.like(ref["last"], got["last"], "refine.last")
+            check.problems += [f"refine.zone: {m}" for m in zone.problems] + last.problems
         return check
 
     def _n_active(self) -> int:
         st = self._s().store
         n = st.n_owned
         return int(np.count_nonzero(st.kind[:n] != WALL))
+
+
+def _check_solver_state(state: Any, s: Any) -> Check:
+    """The problems of a solver's part of a checkpoint against ``solver_state(s)``."""
+    check = Check()
+    if not isinstance(state, dict):
+        check.add(f"the checkpoint: expected a map, got {type(state).__name__}")
+        return check
+    ref = solver_state(s)
+    st = state.get("store")
+    n = _particle_count(st, check)
+    check.special = functools.partial(_special_node, check)
+    check.array_rule = functools.partial(_particle_array_problem, n=n)
+    check.finite = lambda path: path in ("t", "mass0")   # the clock and the mass
+    check.like(ref, state, "")
+    if not check.problems and n is not None and st["ids"].size and \
+            st["next_id"] <= int(st["ids"].max()):
+        check.add(f"store.next_id = {st['next_id']}: not above the largest id")
+    if not check.problems and s.boundary is not None:
+        s.boundary.check_state(state.get("open_boundary"))
+    return check
 
 
 def _particle_count(st: Any, check: Check) -> int | None:

@@ -123,6 +123,19 @@ def frame_runup(x: np.ndarray, z: np.ndarray, dr: float, bed) -> tuple[float, fl
     return xs, float(bed(xs))
 
 
+def shore_particles(scene: dict) -> tuple[float, float]:
+    """(dr, x_min) of the particles the run-up rule reads: the scene's, or with a
+    [[sph.refine]] zone the zone's finer ones (x >= its x0, where the shore lies)."""
+    dr = float(scene["sph"]["dr"])
+    zones = scene["sph"].get("refine") or []
+    if not zones:
+        return dr, -math.inf
+    from components.sph.options import RefineZone
+
+    ratio = int(zones[0].get("ratio", RefineZone.default("ratio")))
+    return dr / ratio, float(zones[0]["x0"])
+
+
 def runup_series(run: Path) -> dict:
     """t (s), shoreline x_s (m) and run-up z_b(x_s) (m) of every particle snapshot."""
     import meshio
@@ -131,12 +144,12 @@ def runup_series(run: Path) -> dict:
 
     run = Path(run)
     sc = _scene(run)
-    dr = float(sc["sph"]["dr"])
+    dr, x_min = shore_particles(sc)
     bed = bed_of(sc)
     t, xs, rs = [], [], []
     for ti, path in read_pvd(run / "sph" / "fluid.pvd"):
         m = meshio.read(path)
-        fluid = np.asarray(m.point_data["kind"]) == 0
+        fluid = (np.asarray(m.point_data["kind"]) == 0) & (m.points[:, 0] >= x_min)
         x = np.asarray(m.points[fluid, 0], dtype=float)
         z = np.asarray(m.points[fluid, 1], dtype=float)
         a, b = frame_runup(x, z, dr, bed)

@@ -242,8 +242,8 @@ class OpenBoundary:
             if self.cfg.buffer_flux_control == "ledger":
                 d = self.drive
                 d.at(t + 0.5 * dt)  # the velocity the buffer drifts with
-                self.q_step = dt * K.profile_flux(d.z, d.now[0], d.z_bed, lv, lv, self.rho0,
-                                                  self.B, self.xi, self.g)
+                self.q_step = dt * (d.mass_rate if d.mass_rate is not None else K.profile_flux(
+                    d.z, d.now[0], d.z_bed, lv, lv, self.rho0, self.B, self.xi, self.g))
         for zone in self.zones:
             if zone.passive and self.cfg.outlet_absorb_time > 0:
                 self._absorb(zone, n, dt)

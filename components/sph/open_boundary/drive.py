@@ -50,6 +50,12 @@ class Drive:
         self.now = np.zeros((2, self.z.size))  # u, w at the current time
         self.z_alpha_over_h = math.nan  # the level of the returned u_alpha / depth
         self.windows = 0
+        # eta may stand on the bed (a dry buffer): a nested zone's face
+        # (components/sph/refine); the wave model's data must be wet
+        self.dry_ok = False
+        # kg/m/s into the fluid the ledger books instead of the profile's flux (None: the
+        # profile's); a nested zone is held to the coarse particles' own crossings
+        self.mass_rate: float | None = None
 
     @property
     def has_data(self) -> bool:
@@ -94,7 +100,7 @@ class Drive:
             raise ValueError(f"BoundaryData.t: the window starts at {ta[0]}, before the "
                              f"previous window's start {self.t[0]} (time going backwards)")
         depth = ea - self.z_bed
-        if np.any(depth <= 0):
+        if np.any(depth < 0) or (not self.dry_ok and np.any(depth <= 0)):
             k = int(np.argmin(depth))
             raise ValueError(f"BoundaryData.eta: eta={ea[k]} at t={ta[k]} is at or below the "
                              f"bed z={self.z_bed} at the buffer")
