@@ -32,11 +32,13 @@ def hydrostatic_density(z: np.ndarray, z_top: np.ndarray, p: SPHParams) -> np.nd
 
 
 class Solver:
-    def __init__(self, p: SPHParams) -> None:
+    def __init__(self, p: SPHParams, may_start_dry: bool = False) -> None:
+        """``may_start_dry``: a domain filled only through its open boundary (a refinement
+        zone the water has not reached) may start without fluid particles."""
         self.p = p
         self.geometry = build_geometry(p)
         xf, zf, top = fluid_particles(self.geometry, p)
-        if xf.size == 0:
+        if xf.size == 0 and not may_start_dry:
             raise ValueError("sph.fluid: no fluid particles (no [[sph.fluid]] box inside the "
                              "fluid region)")
         self.layers = math.ceil(2.0 * p.h_over_dr)

@@ -83,6 +83,9 @@ class OpenBoundary:
         self.dr = p.dr
         self.z_top = p.z1
         self.drive: Drive | None = None
+        # the ledger drops a debt beyond one column's mass (``_control``); a nested zone,
+        # held to the coarse particles' crossings, keeps it until the level lets it pay
+        self.forgive = True
         self.driven = self._make_inlet(solver.geometry.z_ref) if p.left == "open" else None
         zones = [z for z in (self.driven, self._make_outlet(solver.geometry.z_ref)) if z]
         for z in zones:
@@ -386,7 +389,7 @@ class OpenBoundary:
         # Beyond one column's mass the debt is dropped and counted (``forgiven``).
         cap = rho_mid * self.dr * (zone.level - bed)
         owed = zone.ledger - face
-        if abs(owed) > cap:
+        if self.forgive and abs(owed) > cap:
             extra = owed - math.copysign(cap, owed)
             zone.forgiven += extra
             zone.ledger -= extra

@@ -38,6 +38,16 @@ from .zone import window_of, zone_params
 ZONE_ID_OFFSET = 1 << 48
 # The zone's returned state (its u_alpha) is never read; the open boundary wants a level
 Z_ALPHA_OVER_H = -0.5
+# The zone's buffer rows carry u times whole rows of the zone's dr, and its ledger adds a
+# particle only into a hole of the buffer: a thin, fast layer (a surge) carries more than
+# a full buffer can, and the zone falls behind the coarse crossings (5-8 % in a dam-break
+# surge at H/20). The water the zone lacks is then driven in by a uniform velocity added
+# to the coarse profile, debt / (rho0 depth RELAX_WINDOWS window) (the debt decays over
+# this many windows, ~30 ms at H/20 in the dam break), at most RELAX_SHARE of the flow's
+# own speed |u| + sqrt(g depth) (a debt left from the front, where the layer was thinner
+# than a row, would otherwise drive the first rows at tens of m/s)
+RELAX_WINDOWS = 100
+RELAX_SHARE = 0.1
 
 
 class NestedProbe:
@@ -79,7 +89,7 @@ class NestedSolver:
         state at the zone's buffer face for the first window's start."""
         self.p = p
         self.coarse = Solver(p)
-        self.fine = Solver(zone_params(p))
+        self.fine = Solver(zone_params(p), may_start_dry=True)
         self.x_zone = float(p.refine[0][0])
         self.ratio = int(p.refine[0][1])
         self.window = window_of(p)
@@ -88,7 +98,9 @@ class NestedSolver:
         self.face_z = b.drive.z
         b.drive.dry_ok = True              # the coarse water may leave the face dry
         b.drive.mass_rate = 0.0            # booked per window (``_drive_zone``)
+        b.forgive = False                  # every crossed kg is owed to the zone
         self.last = self._sample()
+        self.offset = self.mass_beyond()[0] - self.last[4]   # zone - coarse at the start
 
     # -- the coarse solver's face to the service -------------------------------------
     store = property(lambda self: self.coarse.store)
@@ -119,11 +131,18 @@ class NestedSolver:
                 mass_past(self.coarse, self.x_zone))
 
     def _drive_zone(self) -> None:
-        """Give the zone's buffer the window from the last sample to the coarse state now,
-        and its ledger the coarse mass that crossed x0 in it."""
+        """Give the zone's buffer the window from the last sample to the coarse state now
+        (with the velocity that pays the zone's debt, ``RELAX_WINDOWS``), and its ledger
+        the coarse mass that crossed x0 in it."""
         t0, eta0, u0, w0, m0 = self.last
         now = self._sample()
         t1, eta1, u1, w1, m1 = now
+        depth = eta1 - self.fine.boundary.drive.z_bed
+        if depth >= self.fine.p.dr:
+            debt = m1 + self.offset - self.mass_beyond()[0]
+            du = debt / (self.p.rho0 * depth * RELAX_WINDOWS * self.window)
+            most = RELAX_SHARE * (abs(float(u1[0])) + math.sqrt(self.p.g * depth))
+            u1 += max(-most, min(most, du))
         b = self.fine.boundary
         b.impose(np.array([t0, t1]), np.array([eta0, eta1]), np.stack([u0, u1]),
                  np.stack([w0, w1]), Z_ALPHA_OVER_H)

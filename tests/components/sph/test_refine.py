@@ -21,7 +21,7 @@ from components.sph.params import params_from_scene
 from components.sph.refine.drive import fill_upwards, mass_past
 from components.sph.refine.nested import ZONE_ID_OFFSET
 from components.sph.service import SPHService
-from validation.sph.scenes import tank_scene
+from validation.sph.scenes import dam_break_scene, tank_scene
 
 ROOT = Path(__file__).resolve().parents[3]
 H = 0.16                 # still water depth (m)
@@ -90,13 +90,35 @@ def test_the_bore_carries_its_mass_into_the_zone(bore):
     mc = np.array([r["mass_coarse"] for r in rows])
     gained = mz.max() - mz[0]
     assert gained > 0.3 * mz[0], "the bore must bring a third of the zone's water or more"
-    # held to the coarse crossings: measured within 0.87 % of the zone's water at every
-    # sample, bit-identical at 1 and 2 threads (0.99 % with the tank 1.6 m long, x0 1.0 m);
+    # held to the coarse crossings: measured within 0.69 % of the zone's water at every
+    # sample, bit-identical at 1 and 2 threads;
     # what is left is the buffer's shortfall against a full lattice, which the ledger
     # counts as owed to the fluid. The sharp count within one coarse column of water
-    # (0.16 m x 0.02 m x 1000 = 3.2 kg/m) besides (measured 1.4 kg/m)
+    # (0.16 m x 0.02 m x 1000 = 3.2 kg/m) besides (measured 1.2 kg/m)
     assert np.max(np.abs(mz / ms - 1)) < 0.015, np.round(mz / ms - 1, 4)
     assert np.max(np.abs(mz - mc)) < 0.015 * mz.max() + 3.2
+
+
+def test_a_dry_zone_fills_with_the_surge_of_a_dam_break():
+    """Martin & Moyce's column (0.2 m x 0.4 m, dr 0.02 m) in a tank 0.6 m long, the zone
+    (dr 0.01 m) over its last 0.16 m: dry at the start, it takes the surge's water as the
+    coarse particles cross into it (a thin fast layer the buffer's rows cannot carry at
+    first: the zone's debt is driven in by ``nested.RELAX_WINDOWS``)."""
+    sc = dam_break_scene(L=0.2, n_width=10, length=3.0, h_over_dr=2.0, c0=30.0, z1=1.2,
+                         density_tolerance=0.25)       # the splash at the wall, both dr
+    sc["sph"]["refine"] = [{"x0": 0.44}]
+    svc = SPHService()
+    svc.setup(sc)
+    assert _masses(svc)["n_fluid"] == 0
+    diffs = []
+    for t in (0.2, 0.3, 0.4, 0.5, 0.6):
+        svc.advance(t)
+        d = _masses(svc)
+        diffs.append(d["mass_zone"] - d["mass_coarse_smooth"])
+    assert d["mass_zone"] > 40.0                   # 48.5 kg/m: a third of the column
+    # within two coarse particles (0.8 kg/m); measured -0.33 .. +0.18 kg/m, the same bits
+    # at 1 and 2 threads
+    assert np.max(np.abs(diffs)) < 0.8, np.round(diffs, 3)
 
 
 def test_the_zone_surface_follows_the_coarse_one_at_its_boundary(bore):
@@ -105,7 +127,7 @@ def test_the_zone_surface_follows_the_coarse_one_at_its_boundary(bore):
     ec = np.array([r["eta_coarse"] for r in rows])
     assert np.all(np.isfinite(ez)) and np.all(np.isfinite(ec))
     assert ez.max() > H + 0.3 * H                      # the bore passed
-    # two coarse dr (measured 0.016 m at the bore's front)
+    # two coarse dr (measured 0.017 m at the bore's front)
     assert np.max(np.abs(ez - ec)) < 2 * 0.02, np.round(ez - ec, 4)
 
 
