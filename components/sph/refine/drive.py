@@ -2,8 +2,12 @@
 the coupling interface, here from the coarse particles.
 
 At the buffer's face x (one vertical of profile points z_p, from the bed to above sph.z1):
-eta is the coarse free surface there (``Probe.eta``: the fluid fraction's 1/2 crossing; the
-bed level where the column is dry), u and w the coarse Shepard averages at each z_p. A
+eta is the bed plus the coarse water's depth there, its volume per unit length
+(``column_depth``), and u and w are the coarse Shepard averages at each z_p. The depth is
+taken from the volume, not from the free surface the gauges read (the fluid fraction's 1/2
+crossing), because a surge's tip one or two coarse particles thick never reaches a
+fraction of 1/2: read as dry, its water would cross into the zone with no buffer row to
+carry it (measured: the dam-break surge reached the wall 5 % late through the zone). A
 point with no fluid within the coarse support (above the water) takes the value of the
 highest point below it that has some, and a dry column is at rest: the buffer only uses
 the profile below eta, and the window data must be finite everywhere.
@@ -38,10 +42,24 @@ def fill_upwards(v: np.ndarray) -> np.ndarray:
     return v
 
 
-def coarse_state(coarse, x: float, z: np.ndarray) -> tuple[float, np.ndarray, np.ndarray]:
-    """(eta, u(z), w(z)) of the solver ``coarse`` at abscissa ``x`` and levels ``z``."""
+def column_depth(coarse, x: float) -> float:
+    """The coarse water's depth at ``x`` (m): sum of V_j hat((x_j - x) / dr) over the fluid
+    and buffer particles, V_j = m_j / rho_j, hat the unit triangle of half-width one coarse
+    dr, whose shifts by dr sum to one: a still lattice column gives its depth exactly."""
+    st = coarse.store
+    n = st.n_owned
+    dr = coarse.p.dr
+    keep = (st.kind[:n] != WALL) & (np.abs(st["x"][:n] - x) < dr)
+    hat = 1.0 - np.abs(st["x"][:n][keep] - x) / dr
+    return float(np.sum(st["m"][:n][keep] / st["rho"][:n][keep] * hat)) / dr
+
+
+def coarse_state(coarse, x: float, z: np.ndarray, z_bed: float
+                 ) -> tuple[float, np.ndarray, np.ndarray]:
+    """(eta, u(z), w(z)) of the solver ``coarse`` at abscissa ``x`` (bed z_bed there) and
+    levels ``z``."""
     probe = Probe(coarse)
-    eta = float(probe.eta(np.array([x]))[0])
+    eta = z_bed + column_depth(coarse, x)
     px = np.full(z.size, x)
     u = fill_upwards(probe.values(px, z, "u"))
     w = fill_upwards(probe.values(px, z, "w"))

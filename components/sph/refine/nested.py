@@ -124,11 +124,10 @@ class NestedSolver:
 
     # -- time stepping -----------------------------------------------------------------
     def _sample(self) -> tuple[float, float, np.ndarray, np.ndarray, float]:
-        """(t, eta, u, w, mass past x0) of the coarse state at the zone's buffer face now;
-        eta at least the bed there (a dry face)."""
-        eta, u, w = coarse_state(self.coarse, self.face_x, self.face_z)
-        return (self.coarse.t, max(eta, self.fine.boundary.drive.z_bed), u, w,
-                mass_past(self.coarse, self.x_zone))
+        """(t, eta, u, w, mass past x0) of the coarse state at the zone's buffer face now."""
+        eta, u, w = coarse_state(self.coarse, self.face_x, self.face_z,
+                                 self.fine.boundary.drive.z_bed)
+        return self.coarse.t, eta, u, w, mass_past(self.coarse, self.x_zone)
 
     def _drive_zone(self) -> None:
         """Give the zone's buffer the window from the last sample to the coarse state now
