@@ -375,7 +375,9 @@ class ParticleWriter:
     frame each per snapshot at the same times; sph/walls.vtu, the wall outline, once.
     Point arrays (docs/scenes.md, "Particle files"): velocity, pressure, density, kind, id,
     mass, h and the model's extra fields; floats in ``precision`` ("float32" or
-    "float64"); ``h`` is the domain's smoothing length (DomainInfo.h)."""
+    "float64"); ``h`` is the domain's smoothing length (DomainInfo.h), or each particle's
+    where the snapshot carries its own (``extra["h"]``: a [[sph.refine]] zone's particles
+    have theirs)."""
 
     def __init__(self, directory: Path, resume_after: float | None = None, *,
                  precision: str = "float32", h: float | None = None):

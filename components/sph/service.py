@@ -169,6 +169,8 @@ class SPHService(ParticleModelService):
             return np.concatenate([st[field][sel] for st, sel, _ in stores])
 
         extra = {k: cat(k) for k in EXTRA_FIELDS if k in stores[0][0].f}
+        if len(parts) > 1:       # a refined domain: each particle's own smoothing length
+            extra["h"] = np.concatenate([np.full(sel.size, p.p.h) for p, sel, _ in parts])
         return Particles(t=s.t, x=cat("x"), z=cat("z"), u=cat("u"), w=cat("w"),
                          pressure=cat("p"), density=cat("rho"),
                          kind=np.concatenate([st.kind[sel] for st, sel, _ in stores]).astype(

@@ -215,3 +215,12 @@ def test_a_refined_scene_runs_from_the_cli(tmp_path):
     d = json.loads((out / "summary.json").read_text())
     assert d["status"] == "completed"
     assert d["diagnostics"]["sph"]["refine"]["steps"] > 0
+    import meshio
+
+    m = meshio.read(sorted((out / "sph").glob("fluid_*.vtu"))[-1])
+    x, h, ids = m.points[:, 0], m.point_data["h"], m.point_data["id"]
+    zone = ids >= ZONE_ID_OFFSET
+    assert zone.any() and (~zone).any() and np.all(x[zone] >= 0.5) and np.all(x[~zone] < 0.5)
+    # each particle's smoothing length: h/dr 2.0 (the scene's default) x 0.05 m, the zone's
+    # dr half of it
+    assert np.allclose(h[~zone], 0.1) and np.allclose(h[zone], 0.05)
