@@ -70,7 +70,9 @@ class SPHService(ParticleModelService):
             raise OptionsError(problems)              # every problem at once
         t0 = time.perf_counter()
         self.solver = NestedSolver(p) if p.refine else self.solver_class(p)
-        warm_up(self.solver)  # compile the step kernels now, not in the first window
+        # compile the step kernels now, not in the first window
+        for solver in ((self.solver.coarse, self.solver.fine) if p.refine else (self.solver,)):
+            warm_up(solver)
         self.warnings = level_warnings(p)
         self.setup_s = time.perf_counter() - t0
         self.scene = scene

@@ -28,6 +28,7 @@ import numpy as np
 
 from ..checkpoint import solver_state
 from ..diagnostics import Probe
+from ..guard import SPHInstabilityError
 from ..solver import Solver
 from ..store import FLUID, WALL
 from .drive import coarse_state, mass_past
@@ -163,7 +164,12 @@ class NestedSolver:
             steps += r["steps"]
             lo, hi = min(lo, r["dt_min"] if r["steps"] else lo), max(hi, r["dt_max"])
             self._drive_zone()
-            self.fine.advance(self.coarse.t)
+            try:
+                self.fine.advance(self.coarse.t)
+            except SPHInstabilityError as err:
+                raise SPHInstabilityError(f"in the [[sph.refine]] zone (x >= {self.x_zone} m, "
+                                          f"dr = {self.fine.p.dr:.4g} m): {err}",
+                                          err.cause) from err
         return {"t": self.t, "steps": steps, "dt_min": lo if steps else 0.0, "dt_max": hi,
                 "n_particles": self.coarse.store.n_owned, "wall_s": time.perf_counter() - t0}
 

@@ -224,3 +224,19 @@ def test_a_refined_scene_runs_from_the_cli(tmp_path):
     # each particle's smoothing length: h/dr 2.0 (the scene's default) x 0.05 m, the zone's
     # dr half of it
     assert np.allclose(h[~zone], 0.1) and np.allclose(h[zone], 0.05)
+
+
+def test_a_zone_that_fails_says_so():
+    from components.sph.guard import SPHInstabilityError
+
+    svc = SPHService()
+    svc.setup(_scene(bore=False))
+
+    def unstable(t_end):
+        raise SPHInstabilityError("SPH stopped at t=0.001 s: fluid density ...", "density")
+
+    svc.solver.fine.advance = unstable
+    with pytest.raises(SPHInstabilityError, match=r"^in the \[\[sph.refine\]\] zone \(x >= 0.8 m, "
+                       r"dr = 0.01 m\): SPH stopped") as err:
+        svc.advance(0.01)
+    assert err.value.cause == "density"
