@@ -32,7 +32,12 @@ from pathlib import Path
 import numpy as np
 
 from components.data import data_file
-from validation.sph.resolutions import run_resolutions, study_parser
+from validation.sph.resolutions import (
+    resolution_label,
+    run_resolutions,
+    study_parser,
+    zone_particles,
+)
 
 ROOT = Path(__file__).resolve().parents[2]
 SCENE = ROOT / "configs" / "dam_break_impact.toml"
@@ -138,7 +143,9 @@ def run_info(run: Path) -> dict:
     sc = tomllib.loads((run / "scene.resolved.toml").read_text())
     summ = json.loads((run / "summary.json").read_text())
     dr = float(sc["sph"]["dr"])
-    return {"run": str(run), "dr": dr, "n": round(H / dr), "status": summ["status"],
+    n = round(H / dr)
+    return {"run": str(run), "dr": dr, "n": n, "label": resolution_label(sc, n),
+            "zone_particles": zone_particles(summ), "status": summ["status"],
             "particles": summ.get("sph_particles", {}).get("max"),
             "sph_compute_s": summ.get("coupling", {}).get("sph_compute_s"),
             "wall_time_s": summ.get("wall_time_s"),
@@ -180,7 +187,7 @@ def report(runs: list[Path], figure: Path | None = None, window_s: float = SMOOT
           "| plateau | SPH CPU s | status |")
     print("|---|---|---|---|---|---|---|---|---|---|")
     for row in rows:
-        print(f"| {row['n']} | {1e3 * row['dr']:.1f} | {row['particles']} | "
+        print(f"| {row['label']} | {1e3 * row['dr']:.1f} | {row['particles']} | "
               f"{row['peak']:.3f} | {row['T_peak']:.2f} | {row['impulse']:.3f} | "
               f"{row['arrival']:.3f} | {row['plateau']:.3f} | {row['sph_compute_s']:.0f} | "
               f"{row['status']} |")
@@ -192,7 +199,7 @@ def report(runs: list[Path], figure: Path | None = None, window_s: float = SMOOT
         print("\n| H/dr | " + " | ".join(f"T at {g[1:]} m" for g in gauges) + " |")
         print("|---|" + "---|" * len(gauges))
         for row in rows:
-            print(f"| {row['n']} | " + " | ".join(f"{row['front'].get(g, math.nan):.3f}"
+            print(f"| {row['label']} | " + " | ".join(f"{row['front'].get(g, math.nan):.3f}"
                                                  for g in gauges) + " |")
     if "convergence" in out:
         print("\n| quantity | observed order p | Richardson estimate |\n|---|---|---|")
@@ -214,11 +221,11 @@ def plot(runs: list[Path], infos: list[dict], figure: Path) -> None:
         Td, Pd = measured(sensor)
         for info, r in zip(infos, runs, strict=True):
             T, P = sph_series(r, sensor)
-            ax.plot(T, P, lw=1.2, label=f"SPH H/dr = {info['n']}")
+            ax.plot(T, P, lw=1.2, label=f"SPH H/dr = {info['label']}")
         if infos:
             T, P = sph_series(runs[-1], sensor, smoothed=False)
             ax.plot(T, P, lw=0.4, color="0.6", zorder=0,
-                    label=f"H/dr = {infos[-1]['n']}, unsmoothed probe")
+                    label=f"H/dr = {infos[-1]['label']}, unsmoothed probe")
         ax.plot(Td, Pd, "ko", ms=3, label="Buchner (2002), measured")
         if sensor == "P1":
             Tc, Pc = de_courcy()

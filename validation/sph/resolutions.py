@@ -27,6 +27,29 @@ def run_resolutions(scene: Path, out: Path, prefix: str, dr_of: Callable[[int], 
     return dirs
 
 
+def zone_of(scene: dict) -> tuple[float, int] | None:
+    """(x0, ratio) of a resolved scene's [[sph.refine]] zone, or None."""
+    zones = scene["sph"].get("refine") or []
+    if not zones:
+        return None
+    from components.sph.options import RefineZone
+
+    return float(zones[0]["x0"]), int(zones[0].get("ratio", RefineZone.default("ratio")))
+
+
+def resolution_label(scene: dict, n: int) -> str:
+    """A run's resolution as the tables write it: ``20``, or with a zone
+    ``20 + zone 40 (x >= 2.8 m)``."""
+    zone = zone_of(scene)
+    return str(n) if zone is None else f"{n} + zone {n * zone[1]} (x >= {zone[0]:g} m)"
+
+
+def zone_particles(summary: dict) -> int | None:
+    """The zone's fluid and buffer particles at the end of a run (summary.json), or None."""
+    zone = summary.get("diagnostics", {}).get("sph", {}).get("refine")
+    return None if zone is None else int(zone["n_active"])
+
+
 def study_parser(description: str, default_ns: list[int],
                  default_out: Path) -> tuple[argparse.ArgumentParser, argparse.ArgumentParser]:
     """The parser with its `run` (--n, --out, --set, --tag) and `report` (runs, --figure)

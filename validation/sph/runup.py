@@ -42,7 +42,13 @@ from pathlib import Path
 import numpy as np
 
 from components.data import data_file
-from validation.sph.resolutions import run_resolutions, study_parser
+from validation.sph.resolutions import (
+    resolution_label,
+    run_resolutions,
+    study_parser,
+    zone_of,
+    zone_particles,
+)
 
 ROOT = Path(__file__).resolve().parents[2]
 SCENE = ROOT / "configs" / "solitary_runup.toml"
@@ -127,13 +133,8 @@ def shore_particles(scene: dict) -> tuple[float, float]:
     """(dr, x_min) of the particles the run-up rule reads: the scene's, or with a
     [[sph.refine]] zone the zone's finer ones (x >= its x0, where the shore lies)."""
     dr = float(scene["sph"]["dr"])
-    zones = scene["sph"].get("refine") or []
-    if not zones:
-        return dr, -math.inf
-    from components.sph.options import RefineZone
-
-    ratio = int(zones[0].get("ratio", RefineZone.default("ratio")))
-    return dr / ratio, float(zones[0]["x0"])
+    zone = zone_of(scene)
+    return (dr, -math.inf) if zone is None else (dr / zone[1], zone[0])
 
 
 def runup_series(run: Path) -> dict:
@@ -184,8 +185,10 @@ def run_info(run: Path) -> dict:
     sc = _scene(run)
     summ = json.loads((run / "summary.json").read_text())
     dr = float(sc["sph"]["dr"])
-    return {"run": str(run), "dr": dr, "n": round(H_I / dr + BUFFER / COT_BETA),
-            "status": summ["status"], "particles": summ.get("sph_particles", {}).get("max"),
+    n = round(H_I / dr + BUFFER / COT_BETA)
+    return {"run": str(run), "dr": dr, "n": n, "label": resolution_label(sc, n),
+            "zone_particles": zone_particles(summ), "status": summ["status"],
+            "particles": summ.get("sph_particles", {}).get("max"),
             "sph_compute_s": summ.get("coupling", {}).get("sph_compute_s"),
             "wall_time_s": summ.get("wall_time_s"), "steps": summ.get("sph_steps")}
 
@@ -215,7 +218,7 @@ def report(runs: list[Path], figure: Path | None = None) -> dict:
     print("|---|---|---|---|---|---|---|---|---|")
     for row in rows:
         cpu = row["sph_compute_s"]
-        print(f"| {row['n']} | {1e3 * row['dr']:.2f} | {row['particles']} | "
+        print(f"| {row['label']} | {1e3 * row['dr']:.2f} | {row['particles']} | "
               f"{row['R_over_d']:.3f} | {100 * (row['R_over_d'] / R_LAB - 1):+.1f} % | "
               f"{row['T_max']:.1f} | {cpu if cpu is None else round(cpu)} | "
               f"{row['wall_time_s']:.0f} | {row['status']} |")
@@ -243,7 +246,7 @@ def plot(runs: list[Path], rows: list[dict], series: list[dict], figure: Path,
     ts = math.sqrt(G / D)
     for row, s in zip(rows, series, strict=True):
         ax.plot(s["t"] * ts, s["R"] / D, lw=1.3,
-                label=f"SPH n = {row['n']} (dr = {1e3 * row['dr']:.1f} mm): "
+                label=f"SPH n = {row['label']} (dr = {1e3 * row['dr']:.1f} mm): "
                       f"max {row['R_over_d']:.3f}")
     ax.axhline(R_LAB, color="k", lw=1.2, label=f"measured max run-up (Synolakis 1987), "
                                                  f"{R_LAB}")
@@ -280,7 +283,7 @@ def plot(runs: list[Path], rows: list[dict], series: list[dict], figure: Path,
                       dr, bins)
         xc = 0.5 * (bins[1:] + bins[:-1])
         bx.plot(-xc / D, eta / D, color=f"C{j}", lw=1.2,
-                label=f"SPH n = {rows[-1]['n']}, t√(g/d) = {times[i] * ts:.1f}")
+                label=f"SPH n = {rows[-1]['label']}, t√(g/d) = {times[i] * ts:.1f}")
         p = prof[prof[:, 0] == T]
         bx.plot(p[:, 1], p[:, 2], "o", color=f"C{j}", ms=2.5, mfc="none",
                 label=f"measured, t√(g/d) = {T:.0f}")
