@@ -34,7 +34,7 @@ class RefineZone(Options):
     window: float | None = option(
         None, "exchange window: the coarse particles advance one window, then the zone "
         "sub-cycles through it, driven by the coarse state linear in time between the "
-        "window's ends (unset: 10 coarse time steps at rest, 10 cfl h / c0)", "s", gt=0)
+        "window's ends (unset: every coarse step is a window)", "s", gt=0)
 
 
 class DomainOptions(Options):

@@ -151,7 +151,7 @@ class Solver:
                 raise RuntimeError(f"sph.max_steps={self.p.max_steps} reached at t={self.t}")
             dt = self.dt
             remaining = t_end - self.t
-            if dt >= remaining:
+            if dt >= remaining - 1e-12:   # t_end = t + dt lands within rounding of t + dt
                 dt = remaining
             elif dt > 0.5 * remaining:  # split the last two sub-steps evenly
                 dt = 0.5 * remaining

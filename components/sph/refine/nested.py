@@ -140,7 +140,7 @@ class NestedSolver:
         depth = eta1 - self.fine.boundary.drive.z_bed
         if depth >= self.fine.p.dr:
             debt = m1 + self.offset - self.mass_beyond()[0]
-            du = debt / (self.p.rho0 * depth * RELAX_WINDOWS * self.window)
+            du = debt / (self.p.rho0 * depth * RELAX_WINDOWS * (t1 - t0))
             most = RELAX_SHARE * (abs(float(u1[0])) + math.sqrt(self.p.g * depth))
             u1 += max(-most, min(most, du))
         b = self.fine.boundary
@@ -150,15 +150,19 @@ class NestedSolver:
         self.last = now
 
     def advance(self, t_end: float) -> dict:
-        """Windows of ``window`` s (the last one between 0.5 and 1.5 of it, ending on t_end
-        exactly): coarse window, its state sampled, the zone through it."""
+        """Windows of ``window`` s, or of one coarse step each (the last one between 0.5 and
+        1.5 of it, ending on t_end exactly): coarse window, its state sampled, the zone
+        through it. A fixed window is not a whole number of the coarse solver's variable
+        steps: each then ends in a split step, and a window of one step at rest doubles
+        the coarse steps (the impact at H/20 with its zone: 5 495 against 2 946)."""
         if t_end < self.t - 1e-12:
             raise ValueError(f"advance: t_end={t_end} lies behind the model time {self.t}")
         t0 = time.perf_counter()
         steps, lo, hi = 0, math.inf, 0.0
         while self.t < t_end - 1e-12:
-            t1 = self.t + self.window
-            if t1 > t_end - 0.5 * self.window:
+            w = self.window if self.window is not None else self.coarse.dt
+            t1 = self.t + w
+            if t1 > t_end - 0.5 * w:
                 t1 = t_end
             r = self.coarse.advance(t1)
             steps += r["steps"]

@@ -21,17 +21,11 @@ def zone_params(p: Any, k: int = 0) -> Any:
                           buffer_flux_control="ledger", buffer_drive_at="face")
 
 
-# Coarse steps at rest in the default window. One step a window costs twice the coarse
-# steps: a moving flow's steps are shorter than the one at rest, so every window ends in a
-# split step (the dam-break impact at H/20 with its zone: 5 495 coarse steps against the
-# 2 946 of the coarse run alone, 10.6 s of CPU against 6.2 s with windows of 8 steps).
-WINDOW_STEPS = 10
-
-
-def window_of(p: Any, k: int = 0) -> float:
-    """Zone ``k``'s exchange window (s): as given, else WINDOW_STEPS coarse steps at rest."""
+def window_of(p: Any, k: int = 0) -> float | None:
+    """Zone ``k``'s exchange window (s) as given, or None: one window per coarse step (of
+    the coarse solver's own variable dt)."""
     w = p.refine[k][2]
-    return float(w) if w is not None else WINDOW_STEPS * p.cfl * p.h / p.c0
+    return None if w is None else float(w)
 
 
 def check_refine(p: Any) -> list[str]:

@@ -90,11 +90,11 @@ def test_the_bore_carries_its_mass_into_the_zone(bore):
     mc = np.array([r["mass_coarse"] for r in rows])
     gained = mz.max() - mz[0]
     assert gained > 0.3 * mz[0], "the bore must bring a third of the zone's water or more"
-    # held to the coarse crossings: measured within 0.75 % of the zone's water at every
+    # held to the coarse crossings: measured within 0.61 % of the zone's water at every
     # sample, bit-identical at 1 and 2 threads;
     # what is left is the buffer's shortfall against a full lattice, which the ledger
     # counts as owed to the fluid. The sharp count within one coarse column of water
-    # (0.16 m x 0.02 m x 1000 = 3.2 kg/m) besides (measured 1.3 kg/m)
+    # (0.16 m x 0.02 m x 1000 = 3.2 kg/m) besides (measured 1.2 kg/m)
     assert np.max(np.abs(mz / ms - 1)) < 0.015, np.round(mz / ms - 1, 4)
     assert np.max(np.abs(mz - mc)) < 0.015 * mz.max() + 3.2
 
@@ -116,7 +116,7 @@ def test_a_dry_zone_fills_with_the_surge_of_a_dam_break():
         d = _masses(svc)
         diffs.append(d["mass_zone"] - d["mass_coarse_smooth"])
     assert d["mass_zone"] > 40.0                   # 48.5 kg/m: a third of the column
-    # within two coarse particles (0.8 kg/m); measured -0.33 .. +0.08 kg/m, the same bits
+    # within two coarse particles (0.8 kg/m); measured within 0.33 kg/m, the same bits
     # at 1 and 2 threads
     assert np.max(np.abs(diffs)) < 0.8, np.round(diffs, 3)
 
