@@ -7,7 +7,8 @@ eta is the bed plus the coarse water's depth there, its volume per unit length
 taken from the volume, not from the free surface the gauges read (the fluid fraction's 1/2
 crossing), because a surge's tip one or two coarse particles thick never reaches a
 fraction of 1/2: read as dry, its water would cross into the zone with no buffer row to
-carry it (measured: the dam-break surge reached the wall 5 % late through the zone). A
+carry it (so read, the dam-break impact's arrival through a zone at H/20 comes 4.5 %
+late). A
 point with no fluid within the coarse support (above the water) takes the value of the
 highest point below it that has some, and a dry column is at rest: the buffer only uses
 the profile below eta, and the window data must be finite everywhere.

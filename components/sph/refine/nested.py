@@ -12,11 +12,12 @@ reflection that leaves the zone is the coarse one's). Time advances in exchange 
 3. the zone's buffer gets the window's data, linear in time between the window's ends;
 4. the zone sub-cycles through the window at its own, smaller steps.
 
-The zone's buffer ledger holds its mass to the flux the coarse state carries through x0
-(``zone.zone_params``), so the zone's water follows the coarse water beyond x0:
-``diagnostics()["mass_zone"]`` against ``["mass_coarse"]``. Outputs (particles, gauges,
-probes) are the zone's over [x0, sph.x1] and the coarse ones elsewhere; the coupling
-interface (the driven buffer at sph.x0, the returned state) is the coarse solver's.
+The zone's buffer ledger holds its mass to the coarse particles' crossings of x0
+(``drive.mass_past``, ``zone.zone_params``), so the zone's water follows the coarse water
+beyond x0: ``diagnostics()["refine"]["mass_zone"]`` against ``["mass_coarse_smooth"]``.
+Outputs (particles, gauges, probes) are the zone's over [x0, sph.x1] and the coarse ones
+elsewhere; the coupling interface (the driven buffer at sph.x0, the returned state) is the
+coarse solver's.
 """
 
 from __future__ import annotations
