@@ -240,5 +240,10 @@ class NestedSolver:
                             fs.kind[:n] == WALL)),
                 "mass_zone": zone, "mass_coarse": coarse, "mass_coarse_smooth": smooth,
                 "mass_zone_error_rel": zone / smooth - 1.0 if smooth > 0 else math.nan,
+                # the two lattices fill a sloping bed differently at the start (the run-up's
+                # zone from x = -0.5 m holds 12 % more still water than the coarse particles
+                # beyond x0): the water the zone took in minus the coarse water that crossed
+                "mass_start_offset": self.offset,
+                "mass_transfer_error": zone - smooth - self.offset,
                 "guard": dict(f.guard.state), "created": f.created, "deleted": f.deleted,
                 "open_boundary": f.boundary.diagnostics()}

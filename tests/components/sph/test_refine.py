@@ -119,6 +119,8 @@ def test_a_dry_zone_fills_with_the_surge_of_a_dam_break():
     # within two coarse particles (0.8 kg/m); measured within 0.33 kg/m, the same bits
     # at 1 and 2 threads
     assert np.max(np.abs(diffs)) < 0.8, np.round(diffs, 3)
+    assert d["mass_start_offset"] == 0.0 and d["mass_transfer_error"] == pytest.approx(
+        diffs[-1], abs=1e-12)
 
 
 def test_the_zone_surface_follows_the_coarse_one_at_its_boundary(bore):
