@@ -115,7 +115,7 @@ def test_a_dry_zone_fills_with_the_surge_of_a_dam_break():
         svc.advance(t)
         d = _masses(svc)
         diffs.append(d["mass_zone"] - d["mass_coarse_smooth"])
-    assert d["mass_zone"] > 40.0                   # 48.5 kg/m: a third of the column
+    assert d["mass_zone"] > 40.0             # measured 48.6 kg/m of the column's 80 kg/m
     # within two coarse particles (0.8 kg/m); measured within 0.33 kg/m, the same bits
     # at 1 and 2 threads
     assert np.max(np.abs(diffs)) < 0.8, np.round(diffs, 3)
