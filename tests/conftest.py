@@ -25,7 +25,7 @@ FIRST = ("tests/wavecouple/test_study.py", "tests/components/sph/test_open_bound
          "tests/components/sph/test_open_boundary_waves.py",
          "tests/wavecouple/test_study_dask.py", "tests/components/sph/test_open_boundary.py",
          "tests/components/sph/test_kepsilon_channel.py",
-         "tests/components/sph/test_kepsilon_solver.py")
+         "tests/components/sph/test_kepsilon_solver.py", "tests/components/sph/test_refine.py")
 
 if os.environ.get("PYTEST_XDIST_WORKER") and "NUMBA_NUM_THREADS" not in os.environ:
     os.environ["NUMBA_NUM_THREADS"] = "1"
