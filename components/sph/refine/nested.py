@@ -46,8 +46,8 @@ Z_ALPHA_OVER_H = -0.5
 # surge at H/20). The water the zone lacks is then driven in by a uniform velocity added
 # to the coarse profile, debt / (rho0 depth RELAX_WINDOWS window) (the debt decays over
 # this many windows, ~30 ms at H/20 in the dam break), at most RELAX_SHARE of the flow's
-# own speed |u| + sqrt(g depth) (a debt left from the front, where the layer was thinner
-# than a row, would otherwise drive the first rows at tens of m/s)
+# own speed |u| + sqrt(g depth) (unbounded, the debt a surge's front leaves while its layer
+# is thinner than a row asks tens of m/s of the first rows)
 RELAX_WINDOWS = 100
 RELAX_SHARE = 0.1
 
@@ -102,7 +102,7 @@ class NestedSolver:
         b.drive.mass_rate = 0.0            # booked per window (``_drive_zone``)
         b.forgive = False                  # every crossed kg is owed to the zone
         self.last = self._sample()
-        self.offset = self.mass_beyond()[0] - self.last[4]   # zone - coarse at the start
+        self.offset = self.zone_mass() - self.last[4]   # zone - coarse at the start
 
     # -- the coarse solver's face to the service -------------------------------------
     store = property(lambda self: self.coarse.store)
@@ -140,7 +140,7 @@ class NestedSolver:
         t1, eta1, u1, w1, m1 = now
         depth = eta1 - self.fine.boundary.drive.z_bed
         if depth >= self.fine.p.dr:
-            debt = m1 + self.offset - self.mass_beyond()[0]
+            debt = m1 + self.offset - self.zone_mass()
             du = debt / (self.p.rho0 * depth * RELAX_WINDOWS * (t1 - t0))
             most = RELAX_SHARE * (abs(float(u1[0])) + math.sqrt(self.p.g * depth))
             u1 += max(-most, min(most, du))
@@ -217,14 +217,20 @@ class NestedSolver:
             parts.append((s, np.nonzero(sel)[0], off))
         return parts
 
+    def zone_mass(self) -> float:
+        """The zone's fluid mass (kg/m)."""
+        fs = self.fine.store
+        n = fs.n_owned
+        return float(np.sum(fs["m"][:n][fs.kind[:n] == FLUID]))
+
     def mass_beyond(self) -> tuple[float, float, float]:
         """(the zone's fluid mass, the coarse water's mass at x >= x0, the same counted with
         the smooth step the zone is held to (``drive.mass_past``)), kg/m."""
-        fs, cs = self.fine.store, self.coarse.store
-        nf, nc = fs.n_owned, cs.n_owned
-        zone = float(np.sum(fs["m"][:nf][fs.kind[:nf] == FLUID]))
-        beyond = (cs.kind[:nc] != WALL) & (cs["x"][:nc] >= self.x_zone)
-        return zone, float(np.sum(cs["m"][:nc][beyond])), mass_past(self.coarse, self.x_zone)
+        cs = self.coarse.store
+        n = cs.n_owned
+        beyond = (cs.kind[:n] != WALL) & (cs["x"][:n] >= self.x_zone)
+        return (self.zone_mass(), float(np.sum(cs["m"][:n][beyond])),
+                mass_past(self.coarse, self.x_zone))
 
     def zone_diagnostics(self) -> dict:
         """The zone's clock, steps, counts, guard, buffer and the mass across resolutions."""
